@@ -1,0 +1,192 @@
+"""The data that crosses boundaries between env, policy, world model, strategy, runner and reports.
+
+Everything here is pydantic: actions and configs arrive from untrusted text and files and are validated on the way in;
+records go out as JSON lines and summaries.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Action(BaseModel):
+    """Base of every environment's structured action. Frozen, so equal actions hash equal (search dedups on them)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class PromptPieces(BaseModel):
+    """The text an environment contributes to prompts. Templates use `string.Template` `$placeholders`."""
+
+    system: str
+    task: str
+    action_format: str
+    vla_template: str
+    wm_template: str
+
+
+class BenchmarkProtocol(BaseModel):
+    """How the benchmark plays an environment (DeepPHY's protocol, SPEC §5)."""
+
+    model_config = ConfigDict(frozen=True)
+
+    name: str
+    horizon: Literal["single", "sequence", "multi_step"]
+    max_attempts: int = Field(ge=1)
+    max_steps_per_attempt: int = Field(default=1, ge=1)
+    resets_between_attempts: bool = True
+    default_strategy: str = "perturbation"
+    prompts: PromptPieces
+
+
+class Observation(BaseModel):
+    """What an agent sees at a decision point: the raw image, the annotated image (grid, ids) and a short text state."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True, frozen=True)
+
+    image: np.ndarray
+    annotated: np.ndarray
+    text: str
+
+
+class StepRecord(BaseModel):
+    """One action inside an attempt, as the results file keeps it."""
+
+    action_text: str
+    valid: bool
+    error: str | None = None
+    solved: bool = False
+    progress: float = 0.0
+    info: dict[str, Any] = Field(default_factory=dict)
+
+
+class AttemptRecord(BaseModel):
+    """One attempt of an episode. `steps` is set for multi-step envs only."""
+
+    index: int
+    action_text: str
+    valid: bool
+    error: str | None = None
+    solved: bool = False
+    progress: float = 0.0
+    outcome: str = ""
+    steps: list[StepRecord] | None = None
+    search: list[dict[str, Any]] | None = None
+
+
+class HistoryEntry(BaseModel):
+    """An earlier failed attempt as the policy sees it (the paper's τ_k inside H)."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    attempt: int
+    action_text: str
+    valid: bool
+    error: str | None = None
+    solved: bool = False
+    progress: float = 0.0
+    outcome: str = ""
+    keyframes: list[np.ndarray] = Field(default_factory=list)
+
+
+class DecisionRequest(BaseModel):
+    """Everything a policy may use to choose the next action of one episode.
+
+    `codec` is the env's ActionCodec and `simulator` the live env; the latter is there only for oracles (the simulator
+    world model) and is never serialized.
+    """
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    env: str
+    task_id: str
+    protocol: BenchmarkProtocol
+    observation: Observation
+    attempt: int
+    steps: list[StepRecord] = Field(default_factory=list)
+    history: list[HistoryEntry] = Field(default_factory=list)
+    seed: int
+    codec: Any = Field(default=None, exclude=True)
+    simulator: Any = Field(default=None, exclude=True)
+
+
+class WorldModelQuery(BaseModel):
+    """One (observation, action) question to a world model, at a sampling temperature."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    request: DecisionRequest
+    action_text: str
+    temperature: float = 0.0
+    seed: int = 0
+
+
+class Prediction(BaseModel):
+    """A world model's answer: p_succ and its natural-language prediction."""
+
+    p_succ: float = Field(ge=0.0, le=1.0)
+    text: str = ""
+    failed: bool = False
+
+
+class Score(BaseModel):
+    """A scoring strategy's verdict on one action: v for Q, mu_p for the early stop."""
+
+    v: float
+    mu_p: float
+
+
+class SearchConfig(BaseModel):
+    """PUCT root-search hyperparameters, defaults from the paper."""
+
+    samples: int = Field(default=32, ge=1)
+    budget: int = Field(default=32, ge=1)
+    c_puct: float = Field(default=1.5, ge=0.0)
+    lambda_puct: float = Field(default=0.25, ge=0.0, le=1.0)
+    neighbors: int = Field(default=12, ge=0)
+    temperatures: int = Field(default=8, ge=1)
+    lambda_lcb: float = Field(default=0.2, ge=0.0)
+
+
+class AgentConfig(BaseModel):
+    """One agent configuration: a bench run evaluates exactly one."""
+
+    policy: str = "mock"
+    policy_options: dict[str, Any] = Field(default_factory=dict)
+    world_model: str | None = None
+    world_model_options: dict[str, Any] = Field(default_factory=dict)
+    strategy: str | None = None
+    search: SearchConfig = Field(default_factory=SearchConfig)
+    history_images: int = Field(default=3, ge=0)
+
+
+class EpisodeJob(BaseModel):
+    """One episode to play: which env and task, which run, with which seed."""
+
+    env: str
+    env_options: dict[str, Any] = Field(default_factory=dict)
+    task_id: str
+    run: int
+    seed: int
+    attempts: int | None = None
+
+
+class EpisodeRecord(BaseModel):
+    """One finished episode, one line of `episodes.jsonl`."""
+
+    env: str
+    task_id: str
+    run: int
+    seed: int
+    policy: str
+    world_model: str | None
+    strategy: str | None
+    solved: bool
+    attempts_used: int
+    max_attempts: int
+    attempts: list[AttemptRecord]
+    duration_s: float = 0.0
+    error: str | None = None

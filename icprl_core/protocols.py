@@ -1,0 +1,116 @@
+"""The contracts between the parts (SPEC §3). Each part sees the others only through these."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from icprl_core.models import (
+    Action,
+    BenchmarkProtocol,
+    DecisionRequest,
+    EpisodeJob,
+    EpisodeRecord,
+    HistoryEntry,
+    Prediction,
+    Score,
+    SearchConfig,
+    WorldModelQuery,
+)
+
+
+class InvalidAction(ValueError):
+    """Model output that is not an action of this environment; the message says what was wrong."""
+
+
+@runtime_checkable
+class ActionCodec(Protocol):
+    """Text ↔ action for one environment. Model output is untrusted: parse it, never evaluate it."""
+
+    instructions: str
+    epsilon: float
+
+    def parse(self, text: str) -> Action:
+        """The action the text names, or `InvalidAction` naming what was wrong. Accepts the JSON form too."""
+
+    def format(self, action: Action) -> str:
+        """The canonical text of an action: `format(parse(t))` is the identity search dedups on."""
+
+    def sample(self, rng: np.random.Generator) -> Action:
+        """Uniform over the discretized action space."""
+
+    def neighbors(self, action: Action, j: int, rng: np.random.Generator) -> list[Action]:
+        """Up to j distinct actions of the perturbation set B_δ(a), all of them when it is smaller."""
+
+    def distance(self, a: Action, b: Action) -> float:
+        """d_A, the metric behind B_δ and the curation diversity threshold ε."""
+
+    def mock(self, rng: np.random.Generator, history: Sequence[HistoryEntry]) -> str:
+        """One answer of DeepPHY's MOCK agent for this environment (text, possibly unparseable)."""
+
+
+@runtime_checkable
+class Environment(Protocol):
+    """A gymnasium Env with the benchmark's additions (see `icprl_core.env.PhysicsEnv`)."""
+
+    protocol: BenchmarkProtocol
+    codec: ActionCodec
+
+    def task_ids(self, split: str = "test") -> list[str]: ...
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]: ...
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]: ...
+
+    def snapshot(self) -> Any: ...
+
+    def restore(self, snapshot: Any) -> None: ...
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """Batch-first: one call answers many episodes' decisions, `n` action texts each."""
+
+    def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]: ...
+
+
+@runtime_checkable
+class WorldModel(Protocol):
+    """Batch-first: p_succ and a natural-language prediction for each (observation, action, temperature)."""
+
+    def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]: ...
+
+
+@runtime_checkable
+class ScoringStrategy(Protocol):
+    """Turns world-model predictions about an action into (v, μ_p).
+
+    Two steps so that the agent can batch the queries of all candidates into one world-model call:
+    `queries` says which (action text, temperature) pairs it needs, `combine` reads their p_succ back in that order.
+    """
+
+    def queries(
+        self, codec: ActionCodec, action: Action, config: SearchConfig, rng: np.random.Generator
+    ) -> list[tuple[str, float]]: ...
+
+    def combine(self, p_succ: Sequence[float], config: SearchConfig) -> Score: ...
+
+
+EpisodeBatchFn = Callable[[list[EpisodeJob]], list[EpisodeRecord]]
+
+
+@runtime_checkable
+class Executor(Protocol):
+    """Where episodes run. Yields records as batches finish, in any order."""
+
+    def run(self, work: EpisodeBatchFn, batches: Iterable[list[EpisodeJob]]) -> Iterator[list[EpisodeRecord]]: ...
+
+    def close(self) -> None: ...
+
+
+class Annotator(Protocol):
+    """Writes the text of a world-model training example (grounding, chain reaction, label)."""
+
+    def annotate(self, example: dict[str, Any]) -> str: ...
