@@ -135,6 +135,7 @@ class Registry:
         try:
             return self.components[kind][name]
         except KeyError:
+            self.check_lazy()
             choices = ", ".join(self.names(kind)) or "none installed"
             raise RegistryError(f"unknown {SINGULAR[kind]} {name!r}; choose from: {choices}") from None
 
@@ -148,7 +149,22 @@ class Registry:
     def make_environment(self, name: str, **options: Any) -> Any:
         return self.build("environments", name, **options)
 
+    def check_lazy(self) -> None:
+        """Import every lazily registered component; one that fails moves to `broken` with its error."""
+        for kind in KINDS:
+            for name, component in list(self.components[kind].items()):
+                if isinstance(component.factory, lazy):
+                    try:
+                        component.factory.resolve()
+                    except Exception as exc:
+                        del self.components[kind][name]
+                        self.broken.append(
+                            BrokenPlugin(component.plugin, component.distribution, component.version,
+                                         f"{SINGULAR[kind]} {name!r}: {_one_line(exc)}")
+                        )
+
     def describe(self) -> dict[str, Any]:
+        self.check_lazy()
         listing: dict[str, Any] = {
             kind: [c.describe() for _, c in sorted(self.components[kind].items())] for kind in KINDS
         }

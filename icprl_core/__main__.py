@@ -1,0 +1,3 @@
+from icprl_core.cli import main
+
+main()

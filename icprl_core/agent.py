@@ -1,0 +1,132 @@
+"""The ICPRL agent at one decision point: policy-only, or policy samples + world-model-scored PUCT root search.
+
+A decision is a generator that yields model calls (`PolicyCall`, `ModelCall`) and receives their replies, so that the
+runner can batch the calls of many episodes into one model call (batch-first policies and world models).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from icprl_core.models import DecisionRequest, Prediction, SearchConfig, WorldModelQuery
+from icprl_core.protocols import InvalidAction, ScoringStrategy
+from icprl_core.search import candidates_from_samples, puct_search
+from icprl_core.seeds import derive_seed
+
+
+@dataclass
+class PolicyCall:
+    request: DecisionRequest
+    n: int
+
+
+@dataclass
+class ModelCall:
+    queries: list[WorldModelQuery]
+
+
+@dataclass
+class Decision:
+    text: str
+    search: dict[str, Any] | None = None
+
+
+Call = PolicyCall | ModelCall
+DecisionGen = Generator[Call, Any, Decision]
+
+
+def canonical(codec: Any, text: str) -> str | None:
+    """The canonical text of a sample, or None when it does not parse."""
+    try:
+        return codec.format(codec.parse(text))
+    except (InvalidAction, ValueError):
+        return None
+
+
+class _NeedScore(Exception):
+    def __init__(self, index: int, k: int) -> None:
+        self.index, self.k = index, k
+
+
+@dataclass
+class Agent:
+    """Composes a policy with an optional world model and scoring strategy (the paper's "Policy Only" and "Full")."""
+
+    strategy: ScoringStrategy | None = None
+    config: SearchConfig = field(default_factory=SearchConfig)
+    uses_world_model: bool = False
+
+    def decide(self, request: DecisionRequest) -> DecisionGen:
+        if not self.uses_world_model:
+            samples = yield PolicyCall(request, 1)
+            return Decision(samples[0])
+        samples = yield PolicyCall(request, self.config.samples)
+        return (yield from self._search(request, samples))
+
+    def _search(self, request: DecisionRequest, samples: list[str]) -> DecisionGen:
+        codec, config, strategy = request.codec, self.config, self.strategy
+        found = candidates_from_samples([canonical(codec, s) for s in samples])
+        if not found.actions:
+            return Decision(samples[0], {"stop": "no_valid_sample", "samples": len(samples)})
+        actions = [codec.parse(text) for text in found.actions]
+        plans: dict[tuple[int, int], list[tuple[str, float]]] = {}
+        scores: dict[tuple[int, int], tuple[float, float]] = {}
+        cache: dict[tuple[str, float], float] = {}
+
+        def plan(i: int, k: int) -> list[tuple[str, float]]:
+            if (i, k) not in plans:
+                rng = np.random.default_rng(derive_seed(request.seed, "score", i, k))
+                plans[(i, k)] = strategy.queries(codec, actions[i], config, rng)
+            return plans[(i, k)]
+
+        def score(i: int, k: int) -> tuple[float, float]:
+            if (i, k) not in scores:
+                raise _NeedScore(i, k)
+            return scores[(i, k)]
+
+        # The first scoring of every candidate goes to the world model in one batch (candidates and neighbors together).
+        yield from self._fetch(request, [q for i in range(len(actions)) for q in plan(i, 0)], cache)
+        for i in range(len(actions)):
+            scores[(i, 0)] = self._combine(plan(i, 0), cache)
+        while True:
+            try:
+                result = puct_search(found.prior, score, config.budget, config.c_puct)
+                break
+            except _NeedScore as need:  # a candidate scored again (stochastic strategies draw new queries)
+                yield from self._fetch(request, plan(need.index, need.k), cache)
+                scores[(need.index, need.k)] = self._combine(plan(need.index, need.k), cache)
+        return Decision(
+            found.actions[result.chosen],
+            {
+                "candidates": len(found.actions),
+                "valid_samples": sum(1 for s in samples if canonical(codec, s) is not None),
+                "chosen_q": result.q[result.chosen],
+                "iterations": len(result.picks),
+                "stop": result.stop,
+                "world_model_queries": len(cache),
+            },
+        )
+
+    def _combine(self, queries: list[tuple[str, float]], cache: dict[tuple[str, float], float]) -> tuple[float, float]:
+        score = self.strategy.combine([cache[q] for q in queries], self.config)
+        return score.v, score.mu_p
+
+    @staticmethod
+    def _fetch(
+        request: DecisionRequest, queries: list[tuple[str, float]], cache: dict[tuple[str, float], float]
+    ) -> Generator[Call, Any, None]:
+        """Ask the world model for the queries not answered yet in this decision (repeated queries are not recomputed)."""
+        todo = list(dict.fromkeys(q for q in queries if q not in cache))
+        if not todo:
+            return
+        calls = [
+            WorldModelQuery(request=request, action_text=text, temperature=t, seed=derive_seed(request.seed, text, t))
+            for text, t in todo
+        ]
+        predictions: list[Prediction] = yield ModelCall(calls)
+        for query, prediction in zip(todo, predictions):
+            cache[query] = float(prediction.p_succ)

@@ -1,0 +1,47 @@
+"""The `local` executor: episodes in this process (one worker) or in W local worker processes."""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from icprl_core import hookimpl
+from icprl_core.models import EpisodeJob, EpisodeRecord
+from icprl_core.protocols import EpisodeBatchFn
+
+
+class LocalExecutor:
+    def __init__(self, workers: int = 1) -> None:
+        workers = int(workers)
+        if workers < 1:
+            raise ValueError(f"workers must be at least 1, got {workers}")
+        self.workers = workers
+        self._pool: ProcessPoolExecutor | None = None
+
+    def run(self, work: EpisodeBatchFn, batches: Iterable[list[EpisodeJob]]) -> Iterator[list[EpisodeRecord]]:
+        if self.workers == 1:
+            for batch in batches:
+                yield work(batch)
+            return
+        # spawn, not fork: model backends (torch) and physics engines do not survive a fork reliably
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+        queue = list(batches)
+        running = set()
+        while queue or running:
+            while queue and len(running) < 2 * self.workers:  # a short queue keeps a kill from losing much
+                running.add(self._pool.submit(work, queue.pop(0)))
+            done, running = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future.result()
+        self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+@hookimpl
+def icprl_register_executors(register):
+    register("local", LocalExecutor)

@@ -1,0 +1,252 @@
+"""The `icprl` command (SPEC §8). Plugins add subcommands through `icprl_register_commands(cli)`."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from icprl_core.bench import BenchConfig, BenchError, default_out, run_bench
+from icprl_core.models import AgentConfig, SearchConfig
+from icprl_core.plugins import KINDS, RegistryError, registry
+
+DEFAULT_TASKS = 10  # the no-option default: a short, honest pass over every installed env
+
+
+def parse_assignments(values: tuple[str, ...], what: str) -> dict[str, Any]:
+    """KEY=VALUE pairs; VALUE is read as JSON when it parses (numbers, booleans, lists), else kept as text."""
+    options: dict[str, Any] = {}
+    for item in values:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise click.BadParameter(f"expected KEY=VALUE, got {item!r}", param_hint=what)
+        try:
+            options[key] = json.loads(raw)
+        except json.JSONDecodeError:
+            options[key] = raw
+    return options
+
+
+def env_options(values: tuple[str, ...], envs: list[str]) -> dict[str, dict[str, Any]]:
+    """`--env-option KEY=VALUE` applies to every env; `--env-option ENV:KEY=VALUE` to one."""
+    per_env: dict[str, dict[str, Any]] = {env: {} for env in envs}
+    for item in values:
+        scope, colon, rest = item.partition(":")
+        if colon and "=" not in scope:
+            if scope not in per_env:
+                raise click.BadParameter(f"{scope!r} is not one of the envs of this run: {', '.join(envs)}")
+            per_env[scope].update(parse_assignments((rest,), "--env-option"))
+        else:
+            for env in envs:
+                per_env[env].update(parse_assignments((item,), "--env-option"))
+    return {env: opts for env, opts in per_env.items() if opts}
+
+
+class PluginGroup(click.Group):
+    """Adds the plugins' subcommands the first time the command list is needed."""
+
+    _loaded = False
+
+    def _load(self) -> None:
+        if not self._loaded:
+            self._loaded = True
+            registry().plugin_manager.hook.icprl_register_commands(cli=self)
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        self._load()
+        return super().list_commands(ctx)
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        self._load()
+        return super().get_command(ctx, name)
+
+
+@click.group(cls=PluginGroup)
+@click.version_option(package_name="icprl")
+def cli() -> None:
+    """ICPRL: in-context physical RL benchmark for vision-language-model agents."""
+
+
+@cli.command("list")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+def list_command(as_json: bool) -> None:
+    """Installed environments, policies, world models, scoring strategies, executors and annotators."""
+    listing = registry().describe()
+    if as_json:
+        click.echo(json.dumps(listing, indent=2))
+        return
+    for kind in KINDS:
+        click.echo(f"{kind.replace('_', ' ')}:")
+        for item in listing[kind] or [{"name": "(none)", "distribution": "", "version": ""}]:
+            origin = f"  [{item['distribution']} {item['version']}]" if item["distribution"] else ""
+            click.echo(f"  {item['name']}{origin}")
+    if listing["broken"]:
+        click.echo("broken plugins:")
+        for item in listing["broken"]:
+            click.echo(f"  {item['name']} [{item['distribution']} {item['version']}]: {item['error']}")
+
+
+def _progress_printer():
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    progress = Progress(
+        TextColumn("{task.description:<12}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("S.R. {task.fields[rate]}"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+    )
+    tasks: dict[str, Any] = {}
+
+    def update(record, counts) -> None:
+        for env, (done, solved, total) in counts.items():
+            rate = f"{100 * solved / done:5.1f}%" if done else "  –  "
+            if env not in tasks:
+                tasks[env] = progress.add_task(env, total=total, rate=rate)
+            progress.update(tasks[env], completed=done, rate=rate)
+
+    return progress, update
+
+
+@cli.command()
+@click.option("--env", "envs", multiple=True, help="Environment (repeatable). Default: every installed one.")
+@click.option("--policy", default="mock", show_default=True)
+@click.option("--world-model", default=None, help="Score policy samples with this world model (PUCT search).")
+@click.option("--strategy", default=None, help="Scoring strategy; 'auto' takes each env's default.")
+@click.option("--split", default="test", show_default=True)
+@click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split.")
+@click.option("--attempts", type=click.IntRange(min=1), default=None, help="At most K attempts (default: the env's).")
+@click.option("--runs", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--executor", default="local", show_default=True)
+@click.option("--batch-size", type=click.IntRange(min=1), default=8, show_default=True, help="Episodes per model call.")
+@click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder (default: a new one in runs/).")
+@click.option("--resume", is_flag=True, help="Continue the run in --out, skipping finished episodes.")
+@click.option("--samples", type=click.IntRange(min=1), default=32, show_default=True, help="S policy samples.")
+@click.option("--budget", type=click.IntRange(min=1), default=32, show_default=True, help="B search iterations.")
+@click.option("--c-puct", type=click.FloatRange(min=0), default=1.5, show_default=True)
+@click.option("--lambda-puct", type=click.FloatRange(0, 1), default=0.25, show_default=True)
+@click.option("--neighbors", type=click.IntRange(min=0), default=12, show_default=True, help="J perturbed neighbors.")
+@click.option("--temperatures", type=click.IntRange(min=1), default=8, show_default=True, help="K LCB passes.")
+@click.option("--lambda-lcb", type=click.FloatRange(min=0), default=0.2, show_default=True)
+@click.option("--history-images", type=click.IntRange(min=0), default=3, show_default=True)
+@click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
+@click.option("--policy-option", "policy_opts", multiple=True, help="KEY=VALUE for the policy factory.")
+@click.option("--world-model-option", "wm_opts", multiple=True, help="KEY=VALUE for the world-model factory.")
+@click.option("--model", type=click.Path(path_type=Path), default=None, help="Model path for model backends.")
+def bench(**o: Any) -> None:
+    """Benchmark one agent configuration; writes episodes.jsonl, summary.json, summary.md and a plot."""
+    no_options = not o["envs"] and o["tasks"] is None
+    if not o["envs"]:
+        registry().check_lazy()  # the default run skips envs whose plugin is broken (`icprl list` shows why)
+    envs = list(o["envs"]) or registry().names("environments")
+    if not envs:
+        raise click.ClickException("no environments installed (pip install icprl-envs-phyre, ...)")
+    policy_options = parse_assignments(o["policy_opts"], "--policy-option")
+    wm_options = parse_assignments(o["wm_opts"], "--world-model-option")
+    if o["model"] is not None:
+        policy_options.setdefault("model", str(o["model"]))
+    try:
+        config = BenchConfig(
+            envs=envs,
+            split=o["split"],
+            tasks=DEFAULT_TASKS if no_options else o["tasks"],
+            attempts=o["attempts"],
+            runs=o["runs"],
+            seed=o["seed"],
+            workers=o["workers"],
+            executor=o["executor"],
+            batch_size=o["batch_size"],
+            env_options=env_options(o["env_opts"], envs),
+            agent=AgentConfig(
+                policy=o["policy"],
+                policy_options=policy_options,
+                world_model=o["world_model"],
+                world_model_options=wm_options,
+                strategy=o["strategy"],
+                history_images=o["history_images"],
+                search=SearchConfig(
+                    samples=o["samples"],
+                    budget=o["budget"],
+                    c_puct=o["c_puct"],
+                    lambda_puct=o["lambda_puct"],
+                    neighbors=o["neighbors"],
+                    temperatures=o["temperatures"],
+                    lambda_lcb=o["lambda_lcb"],
+                ),
+            ),
+        )
+    except ValueError as exc:
+        raise click.ClickException(str(exc).splitlines()[0]) from None
+    out = o["out"] or default_out(config)
+    if o["resume"] and o["out"] is None:
+        raise click.ClickException("--resume needs --out FOLDER of the run to continue")
+    progress, update = _progress_printer()
+    try:
+        with progress:
+            summary = run_bench(config, out, resume=o["resume"], on_progress=update)
+    except (BenchError, RegistryError) as exc:
+        raise click.ClickException(str(exc)) from None
+    for env, s in summary.items():
+        k = max(int(x) for x in s["success_rate_at"])
+        errors = f", {s['errors']} episodes failed with errors" if s.get("errors") else ""
+        click.echo(
+            f"{env}: S.R.@1 {100 * s['success_rate_at']['1']:.2f}%  S.R.@{k} {100 * s['success_rate_at'][str(k)]:.2f}%"
+            f"  ({s['episodes']} episodes, {s['runs']} runs{errors})"
+        )
+    click.echo(f"results in {out}/ (episodes.jsonl, summary.json, summary.md, success_vs_attempts.png)")
+
+
+@cli.command()
+@click.option("--env", "env_name", required=True)
+@click.option("--task", "task_id", default=None, help="Task id (default: the first of the split).")
+@click.option("--split", default="test", show_default=True)
+@click.option("--annotated", is_flag=True, help="The annotated view (grid, ids) the model sees.")
+@click.option("--run", "run_dir", type=click.Path(path_type=Path, exists=True), default=None,
+              help="A finished bench folder: replay one of its attempts as an animated GIF of its keyframes.")
+@click.option("--attempt", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--run-index", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--env-option", "env_opts", multiple=True)
+@click.option("--out", type=click.Path(path_type=Path), required=True)
+def show(env_name, task_id, split, annotated, run_dir, attempt, run_index, env_opts, out) -> None:
+    """Render a task to PNG, or an attempt of a finished run to GIF."""
+    from icprl_core.show import render_attempt_gif, render_task_png
+
+    try:
+        options = parse_assignments(env_opts, "--env-option")
+        if run_dir is not None:
+            written = render_attempt_gif(run_dir, env_name, task_id, attempt, run_index, options, out)
+        else:
+            written = render_task_png(env_name, task_id, split, annotated, options, out)
+    except (RegistryError, KeyError, ValueError, FileNotFoundError) as exc:
+        raise click.ClickException(str(exc).strip("'\"")) from None
+    click.echo(f"wrote {written}")
+
+
+@cli.command()
+@click.argument("dirs", nargs=-1, required=True, type=click.Path(path_type=Path, exists=True, file_okay=False))
+@click.option("--out", type=click.Path(path_type=Path), default=Path("."), show_default=True)
+def report(dirs, out) -> None:
+    """Merge several bench runs into one table (report.md) and one plot (report.png)."""
+    from icprl_core.report import merge_report
+
+    try:
+        table, plot = merge_report(list(dirs), out)
+    except (FileNotFoundError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(table.read_text())
+    click.echo(f"wrote {table} and {plot}")
+
+
+def main() -> None:
+    try:
+        cli()
+    except RegistryError as exc:  # e.g. two plugins registering one name
+        click.echo(f"Error: {exc}", err=True)
+        sys.exit(1)

@@ -1,0 +1,139 @@
+"""Reports derived from results: `summary.json`, a Markdown table shaped like the paper's Table 3, and the
+success-vs-attempts plot. `icprl report` merges the summaries of several runs (one agent configuration each)."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from icprl_core.metrics import EnvSummary
+from icprl_core.results import atomic_write
+
+SUMMARY_JSON = "summary.json"
+SUMMARY_MD = "summary.md"
+PLOT = "success_vs_attempts.png"
+
+# The paper's MOCK row (Table 3), S.R. in % at the attempts it reports: shown beside measured rows for reference.
+PAPER_MOCK = {
+    "phyre": {1: 1.50, 10: 10.80},
+    "iphyre": {1: 23.33, 10: 53.33},
+    "kinetix": {1: 21.40},
+    "pooltool": {1: 2.33, 15: 48.00},
+    "angrybirds": {1: 17.65},
+    "cutrope": {1: 11.36},
+}
+
+
+def agent_label(summary: EnvSummary | dict[str, Any]) -> str:
+    s = summary if isinstance(summary, dict) else summary.model_dump()
+    label = s["policy"]
+    if s.get("world_model"):
+        label += f" + {s['world_model']} ({s.get('strategy') or 'auto'})"
+    return label
+
+
+def write_summary(out: Path, summaries: dict[str, EnvSummary]) -> None:
+    data = {env: s.model_dump() for env, s in summaries.items()}
+    atomic_write(out / SUMMARY_JSON, json.dumps(data, indent=2) + "\n")
+    atomic_write(out / SUMMARY_MD, markdown_table([data]))
+    atomic_write(out / PLOT, plot_png([data]))
+
+
+def load_summary(directory: Path) -> dict[str, Any]:
+    path = Path(directory) / SUMMARY_JSON
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{directory}: no {SUMMARY_JSON} (is this a finished `icprl bench` folder?)") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{path}: not valid JSON: {exc}") from None
+    for env, s in data.items():
+        EnvSummary.model_validate(s)  # a clear error for a foreign or hand-edited file
+    return data
+
+
+def _columns(runs: list[dict[str, Any]]) -> list[tuple[str, int]]:
+    """(env, k) columns: attempt 1 and the last attempt of each env, as Table 3 shows them."""
+    envs: dict[str, int] = {}
+    for run in runs:
+        for env, s in run.items():
+            envs[env] = max(envs.get(env, 1), max(int(k) for k in s["success_rate_at"]))
+    return [(env, k) for env, last in sorted(envs.items()) for k in sorted({1, last})]
+
+
+def _cell(s: dict[str, Any] | None, k: int) -> str:
+    if s is None or str(k) not in s["success_rate_at"]:
+        return "–"
+    mean, std = s["success_rate_at"][str(k)], s["success_rate_at_std"].get(str(k))
+    return f"{100 * mean:.2f}%" + (f" ± {100 * std:.2f}" if std is not None else "")
+
+
+def markdown_table(runs: list[dict[str, Any]], paper_mock: bool = True) -> str:
+    """One row per agent configuration, S.R. at attempt 1 and at the last attempt per env; Avg. Att. below."""
+    columns = _columns(runs)
+    header = "| Policy | World model | " + " | ".join(f"{env} Att. {k}" for env, k in columns) + " |"
+    lines = [header, "|" + "---|" * (2 + len(columns))]
+    if paper_mock and any(env in PAPER_MOCK for env, _ in columns):
+        cells = [f"{PAPER_MOCK[env][k]:.2f}%" if k in PAPER_MOCK.get(env, {}) else "–" for env, k in columns]
+        lines.append("| MOCK (paper) | – | " + " | ".join(cells) + " |")
+    for run in runs:
+        any_summary = next(iter(run.values()))
+        wm = f"{any_summary['world_model']} ({any_summary['strategy'] or 'auto'})" if any_summary["world_model"] else "–"
+        cells = [_cell(run.get(env), k) for env, k in columns]
+        lines.append(f"| {any_summary['policy']} | {wm} | " + " | ".join(cells) + " |")
+    lines += ["", "| Agent | Env | Episodes | Runs | Avg. Att. | AUCCESS | Errors |", "|---|---|---|---|---|---|---|"]
+    for run in runs:
+        for env, s in sorted(run.items()):
+            avg = f"{s['avg_attempts']:.2f}" if s["avg_attempts"] is not None else "–"
+            auc = f"{100 * s['auccess']:.2f}%" if s["auccess"] is not None else "–"
+            lines.append(
+                f"| {agent_label(s)} | {env} | {s['episodes']} | {s['runs']} | {avg} | {auc} | {s.get('errors', 0)} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def plot_png(runs: list[dict[str, Any]]) -> bytes:
+    """Success rate vs attempts: one panel per env, one curve per agent configuration."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = sorted({env for run in runs for env in run})
+    cols = min(3, max(1, len(envs)))
+    rows = (len(envs) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax, env in zip(axes.flat, envs):
+        for run in runs:
+            if env not in run:
+                continue
+            s = run[env]
+            ks = sorted(int(k) for k in s["success_rate_at"])
+            ys = [100 * s["success_rate_at"][str(k)] for k in ks]
+            errs = [100 * (s["success_rate_at_std"].get(str(k)) or 0.0) for k in ks]
+            ax.errorbar(ks, ys, yerr=errs, marker="o", ms=3, capsize=2, label=agent_label(s))
+        ax.set_title(env)
+        ax.set_xlabel("attempts")
+        ax.set_ylabel("success rate (%)")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[len(envs) :]:
+        ax.axis("off")
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=110)
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def merge_report(directories: list[Path], out: Path) -> tuple[Path, Path]:
+    """Merge several runs into one table and one plot; returns their paths."""
+    runs = [load_summary(d) for d in directories]
+    out.mkdir(parents=True, exist_ok=True)
+    table, plot = out / "report.md", out / "report.png"
+    atomic_write(table, markdown_table(runs))
+    atomic_write(plot, plot_png(runs))
+    return table, plot

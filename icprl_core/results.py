@@ -1,0 +1,71 @@
+"""Results on disk: `episodes.jsonl` appended and flushed per episode, summaries written atomically.
+
+A run killed mid-write leaves at most one torn last line; loading drops it (and truncates the file there) so that a
+resumed run appends cleanly and records every episode exactly once.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from icprl_core.models import EpisodeRecord
+
+EPISODES = "episodes.jsonl"
+
+
+def episode_key(record: EpisodeRecord) -> tuple[str, str, int]:
+    return record.env, record.task_id, record.run
+
+
+class ResultsFile:
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+
+    def load(self) -> list[EpisodeRecord]:
+        """The complete records so far; a torn final line is cut off the file."""
+        if not self.path.exists():
+            return []
+        data = self.path.read_bytes()
+        records, good_until, offset = [], 0, 0
+        for line in data.splitlines(keepends=True):
+            offset += len(line)
+            if not line.endswith(b"\n"):
+                break  # torn by a kill: everything before it stands
+            if line.strip():
+                try:
+                    records.append(EpisodeRecord.model_validate_json(line))
+                except ValidationError as exc:
+                    raise ValueError(f"{self.path}: line is not an episode record: {exc.errors()[0]['msg']}") from None
+            good_until = offset
+        if good_until < len(data):
+            with open(self.path, "r+b") as handle:
+                handle.truncate(good_until)
+        return records
+
+    def append(self, records: list[EpisodeRecord]) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        with open(self.path, "a", encoding="utf-8") as handle:
+            for record in records:
+                handle.write(record.model_dump_json() + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+
+
+def atomic_write(path: Path, data: str | bytes) -> None:
+    """Write a file so that readers see the old or the new content, never half of it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data.encode() if isinstance(data, str) else data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
