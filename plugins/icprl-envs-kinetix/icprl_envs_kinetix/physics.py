@@ -295,7 +295,6 @@ class KinetixWorld:
             return 0.0
         return min(1.0, max(0.0, 1.0 - self.goal_distance() / self.initial_distance))
 
-    def pose(self, index: int) -> tuple[float, float, float]:
-        """(x, y, angle) of a shape by global index."""
-        body = self.bodies[index]
-        return body.position.x, body.position.y, body.angle
+    def poses(self) -> list[tuple[float, float, float] | None]:
+        """(x, y, angle) of every shape by global index (None for inactive ones): what a frame needs."""
+        return [None if b is None else (b.position.x, b.position.y, b.angle) for b in self.bodies]

@@ -1,0 +1,166 @@
+"""`KinetixEnv`: Kinetix levels under DeepPHY's protocol — one attempt of at most 16 decisions, each held for 16
+environment steps (256 in all), ending at the first green–blue (success) or green–red (failure) contact."""
+
+from __future__ import annotations
+
+from pathlib import Path
+import numpy as np
+
+from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
+from icprl_core.models import BenchmarkProtocol
+
+from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec
+from icprl_envs_kinetix.level import Level
+from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NONE, EVENT_RED, MOTOR_VALUES, KinetixWorld
+from icprl_envs_kinetix.prompts import fill, prompt_pieces
+from icprl_envs_kinetix.render import SceneRenderer
+from icprl_envs_kinetix.tasks import OfficialLevels, OwnLevels, official_level_dir
+
+MAX_DECISIONS = 16  # DeepPHY: (max_timesteps + 1) // repeat_actions
+REPEAT = 16  # DeepPHY's repeat_actions
+IMAGE_SIZE = 320
+
+
+class KinetixEnv(PhysicsEnv):
+    """Kinetix-style rigid-body control. Options: `task_set` ("own", the default, or "official"), `level_dir` (a
+    folder of official-format levels in s/, m/, l/; implies "official"), `task_file` (another own-format set)."""
+
+    protocol = BenchmarkProtocol(
+        name="kinetix",
+        horizon="multi_step",
+        max_attempts=1,
+        max_steps_per_attempt=MAX_DECISIONS,
+        default_strategy="lcb",
+        prompts=prompt_pieces(MAX_DECISIONS, REPEAT),
+    )
+    image_shape = (IMAGE_SIZE, IMAGE_SIZE)
+    default_split = "test"
+
+    def __init__(
+        self,
+        task_set: str = "own",
+        level_dir: str | Path | None = None,
+        task_file: str | Path | None = None,
+        render_mode: str | None = "rgb_array",
+        record_keyframes: bool = True,
+    ) -> None:
+        super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
+        if level_dir is not None or task_set == "official":
+            found = level_dir or official_level_dir()
+            if found is None:
+                raise FileNotFoundError(
+                    "the official Kinetix levels need the kinetix-env distribution installed "
+                    "(pip install --no-deps kinetix-env) or level_dir=PATH to its kinetix/levels folder"
+                )
+            self.levels: OfficialLevels | OwnLevels = OfficialLevels(found)
+        elif task_set == "own":
+            self.levels = OwnLevels(task_file)
+        else:
+            raise ValueError(f"task_set must be 'own' or 'official', not {task_set!r}")
+        self.codec = KinetixCodec()
+        self.world: KinetixWorld | None = None
+        self.renderer: SceneRenderer | None = None
+        self.env_step = 0
+
+    def task_ids(self, split: str = "test") -> list[str]:
+        return self.levels.task_ids(split)
+
+    def level(self, task_id: str) -> Level:
+        return self.levels.level(task_id)
+
+    # ---- PhysicsEnv ---------------------------------------------------------------------------------------------
+    def _load(self, task_id: str) -> None:
+        level = self.levels.level(task_id)
+        self.world = KinetixWorld(level)
+        self.renderer = SceneRenderer(self.world, self.image_shape)
+        self.codec = KinetixCodec(level.motor_bindings(), level.thruster_bindings(), level.deepphy_counts())
+        self.env_step = 0
+
+    def _apply(self, action: KinetixAction) -> StepOutcome:
+        action = self.codec.canonical(action)
+        motors = tuple(MOTOR_VALUES[v] for v in action.motors)
+        thrusters = tuple(float(v != 0) for v in action.thrusters)
+        return self._run(motors, thrusters, f"Set {self._describe(action)}.")
+
+    def _idle(self) -> StepOutcome:
+        return self._run((0.0,) * 4, (0.0,) * 2, "Invalid action: every motor and thruster stayed off.")
+
+    def _run(self, motors: tuple[float, ...], thrusters: tuple[float, ...], first_event: str) -> StepOutcome:
+        """Hold the controls for one decision window, stopping at the first contact event."""
+        world = self.world
+        wanted = set(keyframe_indices(REPEAT)) if self.record_keyframes else set()
+        poses: dict[int, list] = {}
+        event = EVENT_NONE
+        done_at = REPEAT
+        for k in range(REPEAT):
+            event = world.step(motors, thrusters)
+            self.env_step += 1
+            if k in wanted or event != EVENT_NONE:
+                poses[k] = world.poses()
+            if event != EVENT_NONE:
+                done_at = k + 1
+                break
+        events = [first_event]
+        if event == EVENT_GOAL:
+            events.append(f"A green shape touched a blue one at environment step {self.env_step}: solved.")
+        elif event == EVENT_RED:
+            events.append(f"A green shape touched a red one at environment step {self.env_step}: failed.")
+        keyframes: list[np.ndarray] = []
+        if self.record_keyframes:
+            # early ends: the 5 frames spread over the steps that ran (the ones not recorded reuse the nearest kept)
+            kept = sorted(poses)
+            for i in keyframe_indices(done_at):
+                nearest = min(kept, key=lambda k: (abs(k - i), -k))
+                keyframes.append(self.renderer.raw(poses[nearest]))
+        return StepOutcome(
+            solved=event == EVENT_GOAL,
+            progress=world.progress(),
+            terminated=event != EVENT_NONE,
+            keyframes=keyframes,
+            events=events,
+            info={"env_step": self.env_step, "outcome": {1: "success", -1: "fail_red", 0: "running"}[event]},
+        )
+
+    def _describe(self, action: KinetixAction) -> str:
+        words = {0: "off", 1: "forward", 2: "reverse"}
+        parts = [f"M{i + 1} {words[action.motors[s]]}" for i, s in enumerate(self.codec.motor_slots)]
+        parts += [f"T{i + 1} {'on' if action.thrusters[s] else 'off'}" for i, s in enumerate(self.codec.thruster_slots)]
+        return ", ".join(parts)
+
+    def _progress(self) -> float:
+        return self.world.progress() if self.world is not None else 0.0
+
+    def _render_raw(self) -> np.ndarray:
+        if self.renderer is None:
+            return np.zeros((*self.image_shape, 3), dtype=np.uint8)
+        return self.renderer.raw()
+
+    def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        return raw if self.renderer is None else self.renderer.annotated(raw)
+
+    def _state_text(self) -> str:
+        if self.world is None:
+            return ""
+        level = self.world.level
+        controls = []
+        for i, slot in enumerate(self.codec.motor_slots):
+            n = sum(1 for j in level.motor_joints() if level.env_state.joint[j].motor_binding == slot)
+            controls.append(f"M{i + 1} drives {n} motor{'s' if n > 1 else ''}")
+        for i, slot in enumerate(self.codec.thruster_slots):
+            n = sum(1 for t in level.active_thrusters() if level.env_state.thruster[t].thruster_binding == slot)
+            controls.append(f"T{i + 1} fires {n} thruster{'s' if n > 1 else ''}")
+        return fill(
+            "state",
+            task_id=self.task_id or "",
+            controls="; ".join(controls) or "no controls",
+            length=self.codec.length,
+            decision=min(self._steps + 1, MAX_DECISIONS),
+            max_decisions=MAX_DECISIONS,
+            env_step=self.env_step,
+            max_steps=MAX_DECISIONS * REPEAT,
+            distance=f"{self.world.goal_distance():.2f}",
+            initial_distance=f"{self.world.initial_distance:.2f}",
+        )
+
+    def __repr__(self) -> str:
+        return f"KinetixEnv(task_set={type(self.levels).__name__}, task={self.task_id})"
