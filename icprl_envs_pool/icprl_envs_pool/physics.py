@@ -1,0 +1,595 @@
+"""An event-based 2D pool simulator after pooltool (Leckie & Greenspan's analytic motion between predicted events).
+
+Each ball is stationary, spinning, sliding, rolling or pocketed; within a state its motion is a closed-form polynomial
+in time, so the simulator jumps from one predicted event to the next (state transition, ball-ball, ball-cushion,
+ball-pocket) instead of stepping time. The equations and their sources are in `docs/physics.md`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+
+STATIONARY, SPINNING, SLIDING, ROLLING, POCKETED = 0, 1, 2, 3, 4
+MAX_EVENTS = 3000  # a shot that has not settled by then is stopped where it is (balls left touching can chatter)
+_EPS_T = 1e-9  # s: events closer than this to "now" are the event just resolved
+_EPS_V = 1e-9  # m/s: slower than this counts as at rest
+
+
+@dataclass(frozen=True)
+class BallParams:
+    """pooltool's default ball: mass, radius, cloth friction (slide, roll, spin), restitutions, cushion friction."""
+
+    m: float
+    R: float
+    u_s: float
+    u_r: float
+    u_sp: float
+    u_b: float
+    e_b: float
+    e_c: float
+    f_c: float
+    g: float
+
+
+@dataclass(frozen=True)
+class Table:
+    """The pocket table: playing area, pockets (capture circles), cushion segments and circular jaw tips."""
+
+    w: float
+    l: float
+    pocket_ids: tuple[str, ...]
+    pocket_xy: np.ndarray
+    pocket_r: np.ndarray
+    linear_ids: tuple[str, ...]
+    linear_names: tuple[str, ...]
+    linear_p1: np.ndarray
+    linear_p2: np.ndarray
+    circular_ids: tuple[str, ...]
+    circular_names: tuple[str, ...]
+    circular_xy: np.ndarray
+    circular_r: np.ndarray
+
+
+@dataclass(frozen=True)
+class Physics:
+    """Everything constant about the world: table, ball, cue and the collision-model parameters."""
+
+    table: Table
+    ball: BallParams
+    cue_mass: float
+    cue_end_mass: float
+    friction_abc: tuple[float, float, float]
+    omega_ratio: float
+    respot_xy: tuple[float, float]
+    constants: dict
+
+
+@lru_cache(maxsize=1)
+def default_physics() -> Physics:
+    """pooltool 0.6.0's defaults, read from the package's copy of its constants."""
+    raw = json.loads(resources.files("icprl_envs_pool").joinpath("data/pooltool_constants.json").read_text())
+    bp = raw["ball"]
+    ball = BallParams(
+        m=bp["m"], R=bp["R"], u_s=bp["u_s"], u_r=bp["u_r"], u_sp=bp["u_sp_proportionality"] * bp["R"],
+        u_b=bp["u_b"], e_b=bp["e_b"], e_c=bp["e_c"], f_c=bp["f_c"], g=bp["g"],
+    )
+    pk, lc, cc = raw["pockets"], raw["linear_cushions"], raw["circular_cushions"]
+    table = Table(
+        w=raw["w"], l=raw["l"],
+        pocket_ids=tuple(pk), pocket_xy=np.array([p["center"] for p in pk.values()]),
+        pocket_r=np.array([p["radius"] for p in pk.values()]),
+        linear_ids=tuple(lc), linear_names=tuple(c["name"] for c in lc.values()),
+        linear_p1=np.array([c["p1"] for c in lc.values()]), linear_p2=np.array([c["p2"] for c in lc.values()]),
+        circular_ids=tuple(cc), circular_names=tuple(c["name"] for c in cc.values()),
+        circular_xy=np.array([c["center"] for c in cc.values()]), circular_r=np.array([c["radius"] for c in cc.values()]),
+    )
+    fr = raw["ball_ball_friction"]
+    return Physics(
+        table=table, ball=ball, cue_mass=raw["cue"]["M"], cue_end_mass=raw["cue"]["end_mass"],
+        friction_abc=(fr["a"], fr["b"], fr["c"]), omega_ratio=raw["cushion_omega_ratio"],
+        respot_xy=tuple(raw["respot_cue_xy"]), constants=raw,
+    )
+
+
+# ---- the cue strike ---------------------------------------------------------------------------------------------
+def cue_strike(phys: Physics, V0: float, phi_deg: float, a: float, b: float) -> tuple[np.ndarray, np.ndarray]:
+    """(v_xy, w_xyz) of the cue ball right after an instantaneous point strike at offsets (a, b) (fractions of R,
+    pooltool's signs: a > 0 the left of the ball, b > 0 its top), cue level (theta = 0). Squirt turns v off phi."""
+    m, R, M = phys.ball.m, phys.ball.R, phys.cue_mass
+    speed = 2.0 * V0 / (1.0 + m / M + 2.5 * (a * a + b * b))
+    squirt = -math.atan(2.5 * a * math.sqrt(1 - a * a) / (1.0 + m / phys.cue_end_mass + 2.5 * (1 - a * a)))
+    phi = math.radians(phi_deg)
+    heading = phi + squirt
+    v = np.array([speed * math.cos(heading), speed * math.sin(heading)])
+    spin = 2.5 * speed / R
+    w = np.array([-spin * b * math.sin(phi), spin * b * math.cos(phi), -spin * a])
+    return v, w
+
+
+# ---- collision models -------------------------------------------------------------------------------------------
+def _cross(u, v):
+    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+
+
+def resolve_ball_ball(phys: Physics, v1, w1, v2, w2, n):
+    """pooltool's frictional inelastic ball-ball collision (Alciatore TP A-5, A-6, A-14): restitution along the
+    line of centres n, friction impulse on the contact slip limited to no-slip. Returns (v1, w1, v2, w2)."""
+    R, e = phys.ball.R, phys.ball.e_b
+    c, s = n[0], n[1]
+
+    def rot(vec):  # into the frame whose x axis is n
+        return (c * vec[0] + s * vec[1], -s * vec[0] + c * vec[1], vec[2] if len(vec) > 2 else 0.0)
+
+    def unrot(vec):
+        return (c * vec[0] - s * vec[1], s * vec[0] + c * vec[1], vec[2])
+
+    a1, b1, a2, b2 = rot(v1), rot(w1), rot(v2), rot(w2)
+    v1n = 0.5 * ((1 - e) * a1[0] + (1 + e) * a2[0])
+    v2n = 0.5 * ((1 + e) * a1[0] + (1 - e) * a2[0])
+    dvn = abs(v2n - v1n)
+    tv1, tv2 = (0.0, a1[1], a1[2]), (0.0, a2[1], a2[2])
+    tw1, tw2 = (0.0, b1[1], b1[2]), (0.0, b2[1], b2[2])
+
+    def slip(va, wa, vb, wb):  # contact-point velocity of ball 1 relative to ball 2 (contact at +R x on ball 1)
+        return (0.0, (va[1] + R * wa[2]) - (vb[1] - R * wb[2]), (va[2] - R * wa[1]) - (vb[2] + R * wb[1]))
+
+    s12 = slip(tv1, tw1, tv2, tw2)
+    speed = math.hypot(s12[1], s12[2])
+    fa, fb, fc = phys.friction_abc
+    u_b = fa + fb * math.exp(-fc * speed)
+    sticks = True
+    if speed > 1e-12:
+        dv = (0.0, -u_b * dvn * s12[1] / speed, -u_b * dvn * s12[2] / speed)
+        dw = tuple(2.5 / R * x for x in _cross((1.0, 0.0, 0.0), dv))
+        nv1 = tuple(p + q for p, q in zip(tv1, dv))
+        nw1 = tuple(p + q for p, q in zip(tw1, dw))
+        nv2 = tuple(p - q for p, q in zip(tv2, dv))
+        nw2 = tuple(p + q for p, q in zip(tw2, dw))
+        after = slip(nv1, nw1, nv2, nw2)
+        sticks = s12[1] * after[1] + s12[2] * after[2] <= 0
+    if sticks:  # friction enough to stop the slip: the no-slip impulse instead
+        dvel = tuple(p - q for p, q in zip(tv1, tv2))
+        wsum = tuple(p + q for p, q in zip(tw1, tw2))
+        cw = _cross(wsum, (1.0, 0.0, 0.0))
+        dv = tuple(-(dvel[i] + R * cw[i]) / 7.0 for i in range(3))
+        cx = _cross((1.0, 0.0, 0.0), dvel)
+        dw = tuple(-(5.0 / 14.0) * (cx[i] / R + wsum[i]) for i in range(3))
+        nv1 = tuple(p + q for p, q in zip(tv1, dv))
+        nw1 = tuple(p + q for p, q in zip(tw1, dw))
+        nv2 = tuple(p - q for p, q in zip(tv2, dv))
+        nw2 = tuple(p + q for p, q in zip(tw2, dw))
+    nv1 = (v1n, nv1[1], nv1[2])
+    nv2 = (v2n, nv2[1], nv2[2])
+    nw1 = (b1[0], nw1[1], nw1[2])
+    nw2 = (b2[0], nw2[1], nw2[2])
+    o1, o2 = unrot(nv1), unrot(nv2)
+    return np.array(o1[:2]), np.array(unrot(nw1)), np.array(o2[:2]), np.array(unrot(nw2))
+
+
+def _bisect(f, lo: float, hi: float, iters: int = 60) -> float:
+    flo = f(lo)
+    if flo * f(hi) > 0:
+        return hi if abs(f(hi)) < abs(flo) else lo
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        fm = f(mid)
+        if fm * flo <= 0:
+            hi = mid
+        else:
+            lo, flo = mid, fm
+    return 0.5 * (lo + hi)
+
+
+def stronge_compliant(v_t0: float, v_n0: float, mu: float, e_n: float, omega_ratio: float) -> tuple[float, float]:
+    """Final (tangential, normal) contact velocities of a sphere striking a compliant half-space with friction
+    (Stronge, Impact Mechanics, 2nd ed., ch. 5; pooltool's `stronge_compliant`). v_n0 < 0, v_t0 <= 0.
+    Time is scaled so that the normal frequency is 1: compression ends at pi/2."""
+    beta = 3.5  # beta_t / beta_n for a sphere on a half-space
+    eta2 = beta / omega_ratio**2
+    w_t = omega_ratio
+    t_c = math.pi / 2
+    t_f = (1 + e_n) * t_c
+    shift = t_c * (1 - 1 / e_n)
+    r = v_t0 / v_n0
+
+    def phase(t):
+        return t / e_n + shift
+
+    if r > mu * ((1 + e_n) * beta - eta2 / e_n):  # gross slip throughout
+        v_tf = v_t0 - mu * v_n0 * beta * (1 + e_n)
+    elif r < mu * eta2:  # sticks at first, slips during restitution
+        if abs(r) < 1e-12:
+            t_slip = t_f
+        else:
+            t_slip = _bisect(lambda t: abs(r * math.sin(w_t * t)) - mu * eta2 * w_t * math.sin(phase(t)), t_c, t_f)
+        v_tf = v_t0 * math.cos(w_t * t_slip) + mu * v_n0 * beta * e_n * (1 + math.cos(phase(t_slip)))
+    else:  # slips, sticks, slips again
+        if r <= mu * beta:
+            x = (r / mu - beta) / (eta2 - beta)
+            t_stick = t_c * (2 / math.pi) * math.acos(max(-1.0, min(1.0, x)))
+        else:
+            x = (r / mu - beta) / (eta2 / e_n - e_n * beta)
+            t_stick = t_c * (2 / math.pi) * (math.acos(max(-1.0, min(1.0, x))) - shift) * e_n
+        if t_stick <= t_c:
+            u_s = -mu * v_n0 * eta2 * math.sin(t_stick)
+            v_s = v_t0 - mu * beta * v_n0 * (1 - math.cos(t_stick))
+        else:
+            u_s = -mu * v_n0 * eta2 * math.sin(phase(t_stick))
+            v_s = v_t0 - mu * beta * v_n0 * (1 - e_n * math.cos(phase(t_stick)))
+
+        def gap(t):
+            dt = t - t_stick
+            return abs((u_s * math.cos(w_t * dt) - v_s / w_t * math.sin(w_t * dt)) / (mu * v_n0)) - eta2 * math.sin(
+                phase(t)
+            )
+
+        t_slip = _bisect(gap, max(t_c, t_stick), t_f)
+        dt = t_slip - t_stick
+        v_tf = w_t * u_s * math.sin(w_t * dt) + v_s * math.cos(w_t * dt)
+        v_tf += beta * mu * v_n0 * e_n * (1 + math.cos(phase(t_slip)))
+    return v_tf, -e_n * v_n0
+
+
+def resolve_ball_cushion(phys: Physics, v, w, n):
+    """A ball against a cushion whose normal n points from the cushion to the ball centre: Stronge's compliant
+    frictional impact at the ball's equator. Side spin (w_z) slips the contact point and changes the rebound."""
+    R = phys.ball.R
+    v3 = (v[0], v[1], 0.0)
+    d = (-n[0] * R, -n[1] * R, 0.0)
+    cw = _cross(w, d)
+    vc = (v3[0] + cw[0], v3[1] + cw[1], cw[2])
+    vn0 = vc[0] * n[0] + vc[1] * n[1]
+    tang = (vc[0] - vn0 * n[0], vc[1] - vn0 * n[1], vc[2])
+    tmag = math.sqrt(tang[0] ** 2 + tang[1] ** 2 + tang[2] ** 2)
+    t_hat = (-tang[0] / tmag, -tang[1] / tmag, -tang[2] / tmag) if tmag > 1e-12 else (0.0, 0.0, 0.0)
+    if vn0 >= 0:
+        return np.array(v, dtype=float), np.array(w, dtype=float)
+    vtf, vnf = stronge_compliant(-tmag, vn0, phys.ball.f_c, phys.ball.e_c, phys.omega_ratio)
+    dvn = vnf - vn0
+    dvt = (vtf + tmag) / 3.5
+    nv = (v3[0] + dvn * n[0] + dvt * t_hat[0], v3[1] + dvn * n[1] + dvt * t_hat[1])
+    imp = (dvt * t_hat[0], dvt * t_hat[1], dvt * t_hat[2])
+    dw = _cross((-n[0], -n[1], 0.0), imp)
+    nw = (w[0] + 2.5 / R * dw[0], w[1] + 2.5 / R * dw[1], w[2] + 2.5 / R * dw[2])
+    return np.array(nv), np.array(nw)
+
+
+# ---- event prediction -------------------------------------------------------------------------------------------
+def _first_entry_times(A: np.ndarray, B: np.ndarray, C: np.ndarray, rad: np.ndarray) -> np.ndarray:
+    """For relative motions d(t) = A t^2 + B t + C (K x 2), the first t > 0 where |d| falls through rad (inf if
+    none): the smallest real positive root of |d|^2 - rad^2 where it is decreasing."""
+    K = len(rad)
+    out = np.full(K, np.inf)
+    if K == 0:
+        return out
+    a4 = np.einsum("ij,ij->i", A, A)
+    a3 = 2 * np.einsum("ij,ij->i", A, B)
+    a2 = np.einsum("ij,ij->i", B, B) + 2 * np.einsum("ij,ij->i", A, C)
+    a1 = 2 * np.einsum("ij,ij->i", B, C)
+    a0 = np.einsum("ij,ij->i", C, C) - rad * rad
+    # a root can exist only if the motion comes near: skip pairs that start outside and never approach
+    moving = (a4 > 0) | (a2 > 0)
+    quartic = moving & (a4 > 1e-18)
+    roots = np.full((K, 4), np.nan, dtype=complex)
+    if quartic.any():
+        idx = np.nonzero(quartic)[0]
+        comp = np.zeros((len(idx), 4, 4))
+        comp[:, 0, 0] = -a3[idx] / a4[idx]
+        comp[:, 0, 1] = -a2[idx] / a4[idx]
+        comp[:, 0, 2] = -a1[idx] / a4[idx]
+        comp[:, 0, 3] = -a0[idx] / a4[idx]
+        comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
+        roots[idx] = np.linalg.eigvals(comp)
+    quad = moving & ~quartic & (a2 > 1e-18)
+    if quad.any():
+        idx = np.nonzero(quad)[0]
+        disc = a1[idx] ** 2 - 4 * a2[idx] * a0[idx]
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        ok = disc >= 0
+        roots[idx, 0] = np.where(ok, (-a1[idx] - sq) / (2 * a2[idx]), np.nan)
+        roots[idx, 1] = np.where(ok, (-a1[idx] + sq) / (2 * a2[idx]), np.nan)
+    t = roots.real
+    real = np.abs(roots.imag) <= 1e-7 * (1 + np.abs(t))
+    t = np.where(real, t, np.nan)
+    co = np.stack([a4, a3, a2, a1, a0], axis=1)[:, :, None]
+    for _ in range(2):  # polish the eigenvalue roots with Newton steps on the quartic
+        f = (((co[:, 0] * t + co[:, 1]) * t + co[:, 2]) * t + co[:, 3]) * t + co[:, 4]
+        df = ((4 * co[:, 0] * t + 3 * co[:, 1]) * t + 2 * co[:, 2]) * t + co[:, 3]
+        step = np.where(np.abs(df) > 1e-300, f / np.where(df == 0, 1, df), 0.0)
+        t = np.where(np.abs(step) < 1e-3, t - step, t)
+    df = ((4 * co[:, 0] * t + 3 * co[:, 1]) * t + 2 * co[:, 2]) * t + co[:, 3]
+    valid = (t > _EPS_T) & (df < 0)
+    t = np.where(valid, t, np.inf)
+    return np.minimum(out, np.nanmin(np.where(np.isnan(t), np.inf, t), axis=1))
+
+
+@dataclass
+class Event:
+    """One thing that happened in a shot: kind is ball_ball, ball_cushion, ball_pocket or transition."""
+
+    t: float
+    kind: str
+    ball: str
+    other: str | None = None
+
+
+@dataclass
+class ShotResult:
+    """What one shot did, plus its timeline (event times and the states after them) for drawing frames."""
+
+    events: list[Event] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    states: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    duration: float = 0.0
+    truncated: bool = False
+
+    @property
+    def pocketed(self) -> list[tuple[str, str, float]]:
+        return [(e.ball, e.other or "", e.t) for e in self.events if e.kind == "ball_pocket"]
+
+    def first_ball_hit(self, cue_id: str = "cue") -> str | None:
+        for e in self.events:
+            if e.kind == "ball_ball" and cue_id in (e.ball, e.other):
+                return e.other if e.ball == cue_id else e.ball
+        return None
+
+
+class BallSystem:
+    """The balls on the table (ids, positions, velocities, spins, motion states) and the event-based solver."""
+
+    def __init__(self, phys: Physics, balls: dict[str, tuple[float, float]]):
+        self.phys = phys
+        self.ids: list[str] = list(balls)
+        n = len(self.ids)
+        self.r = np.array([balls[i] for i in self.ids], dtype=float).reshape(n, 2)
+        self.v = np.zeros((n, 2))
+        self.w = np.zeros((n, 3))
+        self.s = np.zeros(n, dtype=int)
+
+    def copy(self) -> BallSystem:
+        new = BallSystem.__new__(BallSystem)
+        new.phys, new.ids = self.phys, list(self.ids)
+        new.r, new.v, new.w, new.s = self.r.copy(), self.v.copy(), self.w.copy(), self.s.copy()
+        return new
+
+    def positions(self) -> dict[str, tuple[float, float]]:
+        """The balls still on the table and where they are."""
+        return {b: (float(self.r[i, 0]), float(self.r[i, 1])) for i, b in enumerate(self.ids) if self.s[i] != POCKETED}
+
+    def index(self, ball_id: str) -> int:
+        return self.ids.index(ball_id)
+
+    # ---- analytic motion within a state ---------------------------------------------------------------------
+    def _slip(self) -> np.ndarray:
+        R = self.phys.ball.R
+        return np.stack([self.v[:, 0] - R * self.w[:, 1], self.v[:, 1] + R * self.w[:, 0]], axis=1)
+
+    def _coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """A, B of r(t) = r + B t + A t^2 for every ball in its current state."""
+        g, bp = self.phys.ball.g, self.phys.ball
+        A = np.zeros_like(self.r)
+        B = np.where((self.s == SLIDING)[:, None] | (self.s == ROLLING)[:, None], self.v, 0.0)
+        u = self._slip()
+        un = np.linalg.norm(u, axis=1)
+        sl = (self.s == SLIDING) & (un > 0)
+        A[sl] = -0.5 * bp.u_s * g * u[sl] / un[sl, None]
+        vn = np.linalg.norm(self.v, axis=1)
+        ro = (self.s == ROLLING) & (vn > 0)
+        A[ro] = -0.5 * bp.u_r * g * self.v[ro] / vn[ro, None]
+        return A, B
+
+    def _transition_times(self) -> np.ndarray:
+        bp, g = self.phys.ball, self.phys.ball.g
+        out = np.full(len(self.ids), np.inf)
+        un = np.linalg.norm(self._slip(), axis=1)
+        vn = np.linalg.norm(self.v, axis=1)
+        spin = np.abs(self.w[:, 2]) * 2 * bp.R / (5 * bp.u_sp * g)
+        out = np.where(self.s == SLIDING, 2 * un / (7 * bp.u_s * g), out)
+        out = np.where(self.s == ROLLING, vn / (bp.u_r * g), out)
+        out = np.where(self.s == SPINNING, spin, out)
+        return out
+
+    def _advance(self, dt: float) -> None:
+        """Move every ball dt along its current state's closed-form motion."""
+        if dt <= 0:
+            return
+        bp, g = self.phys.ball, self.phys.ball.g
+        R = bp.R
+        moving = self.s != POCKETED
+        spin_dec = 5 * bp.u_sp * g / (2 * R) * dt
+        wz = self.w[:, 2]
+        self.w[:, 2] = np.where(moving, np.sign(wz) * np.maximum(np.abs(wz) - spin_dec, 0.0), wz)
+        u = self._slip()
+        un = np.linalg.norm(u, axis=1)
+        sl = (self.s == SLIDING) & (un > 0)
+        if sl.any():
+            uh = u[sl] / un[sl, None]
+            self.r[sl] += self.v[sl] * dt - 0.5 * bp.u_s * g * dt * dt * uh
+            self.v[sl] -= bp.u_s * g * dt * uh
+            k = 5 * bp.u_s * g / (2 * R) * dt
+            self.w[sl, 0] += -k * uh[:, 1]
+            self.w[sl, 1] += k * uh[:, 0]
+        ro = self.s == ROLLING
+        if ro.any():
+            vn = np.linalg.norm(self.v[ro], axis=1)
+            vh = self.v[ro] / np.where(vn > 0, vn, 1.0)[:, None]
+            self.r[ro] += self.v[ro] * dt - 0.5 * bp.u_r * g * dt * dt * vh
+            self.v[ro] -= bp.u_r * g * dt * vh
+            self.w[ro, 0] = -self.v[ro, 1] / R
+            self.w[ro, 1] = self.v[ro, 0] / R
+
+    def _settle_state(self, i: int) -> None:
+        """The motion state a ball's velocities imply (after a collision or a transition)."""
+        R = self.phys.ball.R
+        if self.s[i] == POCKETED:
+            return
+        speed = math.hypot(self.v[i, 0], self.v[i, 1])
+        u = math.hypot(self.v[i, 0] - R * self.w[i, 1], self.v[i, 1] + R * self.w[i, 0])
+        if speed < _EPS_V and math.hypot(self.w[i, 0], self.w[i, 1]) * R < _EPS_V:
+            self.v[i] = 0.0
+            self.w[i, :2] = 0.0
+            self.s[i] = SPINNING if abs(self.w[i, 2]) > 1e-9 else STATIONARY
+        elif u < _EPS_V:
+            self.s[i] = ROLLING
+        else:
+            self.s[i] = SLIDING
+
+    def _transition(self, i: int) -> None:
+        R = self.phys.ball.R
+        if self.s[i] == SLIDING:
+            self.w[i, 0] = -self.v[i, 1] / R
+            self.w[i, 1] = self.v[i, 0] / R
+            self.s[i] = ROLLING
+            if math.hypot(self.v[i, 0], self.v[i, 1]) < _EPS_V:
+                self._settle_state(i)
+        elif self.s[i] == ROLLING:
+            self.v[i] = 0.0
+            self.w[i, :2] = 0.0
+            self.s[i] = SPINNING if abs(self.w[i, 2]) > 1e-9 else STATIONARY
+        elif self.s[i] == SPINNING:
+            self.w[i, 2] = 0.0
+            self.s[i] = STATIONARY
+
+    # ---- the event loop -------------------------------------------------------------------------------------
+    def strike(self, V0: float, phi_deg: float, a: float, b: float, cue_id: str = "cue") -> None:
+        """Give the cue ball the stick's impulse."""
+        i = self.index(cue_id)
+        self.v[i], self.w[i] = cue_strike(self.phys, V0, phi_deg, a, b)
+        self.s[i] = SLIDING
+
+    def simulate(self, record: bool = False) -> ShotResult:
+        """Run until every ball is at rest or pocketed. `record` keeps the timeline for drawing frames."""
+        tab, R = self.phys.table, self.phys.ball.R
+        result = ShotResult()
+        now = 0.0
+        if record:
+            result.times.append(0.0)
+            result.states.append((self.r.copy(), self.v.copy(), self.w.copy(), self.s.copy()))
+        n = len(self.ids)
+        iu, ju = np.triu_indices(n, 1)
+        seg = tab.linear_p2 - tab.linear_p1
+        seg_len = np.linalg.norm(seg, axis=1)
+        seg_dir = seg / seg_len[:, None]
+        seg_n = np.stack([-seg_dir[:, 1], seg_dir[:, 0]], axis=1)
+        for _ in range(MAX_EVENTS):
+            live = self.s != POCKETED
+            mov = (self.s == SLIDING) | (self.s == ROLLING)
+            if not mov.any() and not (self.s == SPINNING).any():
+                break
+            A, B = self._coefficients()
+            best_t, best = np.inf, None
+            trans = self._transition_times()
+            k = int(np.argmin(trans))
+            if trans[k] < best_t:
+                best_t, best = trans[k], ("transition", k, None)
+            if mov.any():
+                pair = live[iu] & live[ju] & (mov[iu] | mov[ju])
+                if pair.any():
+                    pi, pj = iu[pair], ju[pair]
+                    tt = _first_entry_times(A[pj] - A[pi], B[pj] - B[pi], self.r[pj] - self.r[pi], np.full(len(pi), 2 * R))
+                    m = int(np.argmin(tt))
+                    if tt[m] < best_t:
+                        best_t, best = tt[m], ("ball_ball", int(pi[m]), int(pj[m]))
+                mi = np.nonzero(mov)[0]
+                # linear cushions: signed distance to the line reaches R on the ball's side, inside the segment
+                rel = self.r[mi, None, :] - tab.linear_p1[None, :, :]
+                s0 = np.einsum("bkj,kj->bk", rel, seg_n)
+                s1 = B[mi] @ seg_n.T
+                s2 = A[mi] @ seg_n.T
+                side = np.where(s0 >= 0, 1.0, -1.0)
+                cc = s0 - side * R
+                lt = _quadratic_first_times(s2, s1, cc, side)
+                if np.isfinite(lt).any():
+                    # keep contacts that land on the segment itself
+                    tt_ = np.where(np.isfinite(lt), lt, 0.0)
+                    pos = self.r[mi, None, :] + B[mi, None, :] * tt_[..., None] + A[mi, None, :] * (tt_**2)[..., None]
+                    along = np.einsum("bkj,kj->bk", pos - tab.linear_p1[None], seg_dir)
+                    lt = np.where((along >= 0) & (along <= seg_len[None]), lt, np.inf)
+                    b_, c_ = np.unravel_index(int(np.argmin(lt)), lt.shape)
+                    if lt[b_, c_] < best_t:
+                        best_t, best = lt[b_, c_], ("linear", int(mi[b_]), int(c_))
+                nb, nc, npk = len(mi), len(tab.circular_r), len(tab.pocket_r)
+                Ab = np.repeat(A[mi], nc + npk, axis=0)
+                Bb = np.repeat(B[mi], nc + npk, axis=0)
+                targets = np.vstack([tab.circular_xy, tab.pocket_xy])
+                Cb = np.repeat(self.r[mi], nc + npk, axis=0) - np.tile(targets, (nb, 1))
+                radii = np.tile(np.concatenate([tab.circular_r + R, tab.pocket_r]), nb)
+                tt = _first_entry_times(Ab, Bb, Cb, radii).reshape(nb, nc + npk)
+                b_, c_ = np.unravel_index(int(np.argmin(tt)), tt.shape)
+                if tt[b_, c_] < best_t:
+                    kind = "circular" if c_ < nc else "pocket"
+                    best_t, best = tt[b_, c_], (kind, int(mi[b_]), int(c_ if c_ < nc else c_ - nc))
+            if best is None or not np.isfinite(best_t):
+                break
+            self._advance(best_t)
+            now += best_t
+            self._resolve(best, now, result, seg_n)
+            if record:
+                result.times.append(now)
+                result.states.append((self.r.copy(), self.v.copy(), self.w.copy(), self.s.copy()))
+        else:
+            result.truncated = True
+            for i in range(n):
+                if self.s[i] != POCKETED:
+                    self.v[i] = 0.0
+                    self.w[i] = 0.0
+                    self.s[i] = STATIONARY
+        result.duration = now
+        return result
+
+    def _resolve(self, best, now: float, result: ShotResult, seg_n: np.ndarray) -> None:
+        tab = self.phys.table
+        kind, i, j = best
+        if kind == "transition":
+            self._transition(i)
+            return
+        if kind == "ball_ball":
+            d = self.r[j] - self.r[i]
+            n = d / np.linalg.norm(d)
+            self.v[i], self.w[i], self.v[j], self.w[j] = resolve_ball_ball(self.phys, self.v[i], self.w[i], self.v[j], self.w[j], n)
+            self._settle_state(i)
+            self._settle_state(j)
+            result.events.append(Event(now, "ball_ball", self.ids[i], self.ids[j]))
+            return
+        if kind == "pocket":
+            self.s[i] = POCKETED
+            self.v[i] = 0.0
+            self.w[i] = 0.0
+            self.r[i] = tab.pocket_xy[j]
+            result.events.append(Event(now, "ball_pocket", self.ids[i], tab.pocket_ids[j]))
+            return
+        if kind == "linear":
+            n = seg_n[j].copy()
+            if np.dot(self.r[i] - tab.linear_p1[j], n) < 0:
+                n = -n
+            name = tab.linear_ids[j]
+        else:
+            d = self.r[i] - tab.circular_xy[j]
+            n = d / np.linalg.norm(d)
+            name = tab.circular_ids[j]
+        self.v[i], self.w[i] = resolve_ball_cushion(self.phys, self.v[i], self.w[i], n)
+        self._settle_state(i)
+        result.events.append(Event(now, "ball_cushion", self.ids[i], name))
+
+
+def _quadratic_first_times(a: np.ndarray, b: np.ndarray, c: np.ndarray, side: np.ndarray) -> np.ndarray:
+    """First t > 0 where a t^2 + b t + c = 0 while the distance shrinks (side * derivative < 0), elementwise."""
+    out = np.full(a.shape, np.inf)
+    lin = np.abs(a) < 1e-15
+    with np.errstate(divide="ignore", invalid="ignore"):
+        disc = b * b - 4 * a * c
+        sq = np.sqrt(np.maximum(disc, 0.0))
+        r1 = np.where(lin, -c / b, (-b - sq) / (2 * a))
+        r2 = np.where(lin, np.inf, (-b + sq) / (2 * a))
+        ok = lin | (disc >= 0)
+        for r in (r1, r2):
+            slope = 2 * a * r + b
+            good = ok & np.isfinite(r) & (r > _EPS_T) & (side * slope < 0)
+            out = np.where(good & (r < out), r, out)
+    return out
