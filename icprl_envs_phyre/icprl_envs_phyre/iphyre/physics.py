@@ -46,6 +46,7 @@ class Rollout:
     balls_out: int
     ball_out_steps: list[int | None]  # per ball, the first step after which it was below the screen
     fps: int
+    final: Pose  # the world when the episode ended
     poses: list[Pose] = field(default_factory=list)  # one per step after the last click, when recorded
 
     @property
@@ -191,5 +192,6 @@ def run_plan(params: GameParams, clicks: Sequence[Click], fps: int, record_poses
         balls_out=sum(1 for body in balls if body.position.y > SCREEN),
         ball_out_steps=out_steps,
         fps=fps,
+        final=poses[-1] if poses else world.pose(),
         poses=poses,
     )

@@ -1,0 +1,154 @@
+"""Text <-> timed plan for I-PHYRE: DeepPHY's `[{"time": t, "index": i}, ...]`, parsed as JSON, never evaluated.
+
+Unlike DeepPHY, which clamped an out-of-range index silently, every malformed plan is an `InvalidAction` that says
+what was wrong. Times are kept to 0.01 s, finer than a 60 fps frame, so that equal plans have equal text.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import re
+from collections.abc import Sequence
+
+import numpy as np
+
+from icprl_core.models import Action, HistoryEntry
+from icprl_core.protocols import InvalidAction
+from icprl_envs_phyre.iphyre.game import Click
+from icprl_envs_phyre.iphyre.physics import MAX_TIME
+from icprl_envs_phyre.iphyre.prompts import fill
+
+TIME_DECIMALS = 2
+SAMPLE_GRID = 0.1  # s: the discretized time axis of `sample` (one frame at DeepPHY's 10 fps)
+JITTERS = (0.0, -0.5, 0.5, -1.0, 1.0)  # s: the perturbation set B_delta shifts each event by one of these
+MOCK_TIME_RANGE = (0.1, 15.0)  # s: DeepPHY's MOCK draws each click time from U(0.1, 15)
+MAX_TEXT = 8192
+_FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL | re.IGNORECASE)
+_LINE_COMMENT = re.compile(r"//[^\n]*")
+
+
+class IPhyrePlan(Action):
+    """A whole attempt: the clicks sorted by time, each block at most once. The empty plan does nothing."""
+
+    clicks: tuple[Click, ...] = ()
+
+
+def _reject_constant(name: str) -> float:
+    raise InvalidAction(f"{name} is not a number; times must be finite numbers of seconds")
+
+
+class IPhyreCodec:
+    """The action codec of one game: `n_blocks` eliminable blocks, indices 0..n_blocks-1."""
+
+    epsilon = 0.1  # d_A below which two plans count as the same for curation
+
+    def __init__(self, n_blocks: int) -> None:
+        if n_blocks < 1:
+            raise ValueError("a game needs at least one eliminable block")
+        self.n_blocks = n_blocks
+        self.instructions = fill("action_format", n_blocks=n_blocks, max_index=n_blocks - 1, max_time=f"{MAX_TIME:g}")
+
+    # ---- text <-> plan --------------------------------------------------------------------------------------------
+    def parse(self, text: str) -> IPhyrePlan:
+        if not isinstance(text, str):
+            raise InvalidAction("the plan must be text")
+        if len(text) > MAX_TEXT:
+            raise InvalidAction(f"the answer is longer than {MAX_TEXT} characters")
+        fenced = _FENCE.search(text)
+        body = _LINE_COMMENT.sub("", fenced.group(1) if fenced else text).strip()
+        data = self._load_json(body)
+        if not isinstance(data, list):
+            raise InvalidAction('the plan must be a JSON list like [{"time": 1.5, "index": 0}]')
+        clicks, seen = [], set()
+        for k, item in enumerate(data):
+            click = self._click(k, item)
+            if click.index in seen:
+                raise InvalidAction(f"block {click.index} is clicked twice; each block can be eliminated only once")
+            seen.add(click.index)
+            clicks.append(click)
+        return self.plan(clicks)
+
+    def _load_json(self, body: str):
+        try:
+            return json.loads(body, parse_constant=_reject_constant)
+        except json.JSONDecodeError:
+            start, end = body.find("["), body.rfind("]")
+            if 0 <= start < end:
+                try:
+                    return json.loads(body[start : end + 1], parse_constant=_reject_constant)
+                except json.JSONDecodeError:
+                    pass
+        raise InvalidAction('no JSON plan found; answer with a list like [{"time": 1.5, "index": 0}]')
+
+    def _click(self, k: int, item) -> Click:
+        if not isinstance(item, dict) or set(item) != {"time", "index"}:
+            raise InvalidAction(f'event {k} must be an object with exactly the keys "time" and "index"')
+        time, index = item["time"], item["index"]
+        if isinstance(time, bool) or not isinstance(time, (int, float)) or not math.isfinite(time):
+            raise InvalidAction(f"event {k}: time must be a number of seconds, got {time!r}")
+        if not 0.0 <= time <= MAX_TIME:
+            raise InvalidAction(f"event {k}: time {time} s is outside 0-{MAX_TIME:g} s")
+        if isinstance(index, bool) or not isinstance(index, int):
+            raise InvalidAction(f"event {k}: index must be an integer block id, got {index!r}")
+        if not 0 <= index < self.n_blocks:
+            raise InvalidAction(
+                f"event {k}: index {index} is out of range; this game's eliminable blocks are 0-{self.n_blocks - 1}"
+            )
+        return Click(time=round(float(time), TIME_DECIMALS), index=index)
+
+    @staticmethod
+    def plan(clicks: Sequence[Click]) -> IPhyrePlan:
+        """The canonical plan of some clicks: times to 0.01 s, sorted by time (stable)."""
+        rounded = [Click(time=round(c.time, TIME_DECIMALS), index=c.index) for c in clicks]
+        return IPhyrePlan(clicks=tuple(sorted(rounded, key=lambda c: c.time)))
+
+    def format(self, action: Action) -> str:
+        plan = self._check(action)
+        return json.dumps([{"time": c.time, "index": c.index} for c in plan.clicks])
+
+    def _check(self, action: Action) -> IPhyrePlan:
+        if not isinstance(action, IPhyrePlan):
+            raise TypeError(f"not an I-PHYRE plan: {type(action).__name__}")
+        return action
+
+    # ---- the action space -----------------------------------------------------------------------------------------
+    def sample(self, rng: np.random.Generator) -> IPhyrePlan:
+        """Uniform over the discretized space: each block independently unclicked or clicked on the 0.1 s grid."""
+        slots = round(MAX_TIME / SAMPLE_GRID)
+        choice = rng.integers(0, slots + 1, size=self.n_blocks)  # 0 = not clicked, s = at s * 0.1 s
+        return self.plan([Click(time=s * SAMPLE_GRID, index=i) for i, s in enumerate(choice) if s > 0])
+
+    def neighbors(self, action: Action, j: int, rng: np.random.Generator) -> list[IPhyrePlan]:
+        """B_delta(a): a subset of the clicks shifted by +-0.5 s or +-1.0 s each, inside 0-15 s, click order kept."""
+        plan = self._check(action)
+        times = [c.time for c in plan.clicks]
+        shifted = []
+        for jitter in itertools.product(JITTERS, repeat=len(times)):
+            new = [round(t + d, TIME_DECIMALS) for t, d in zip(times, jitter)]
+            if any(jitter) and all(0.0 <= t <= MAX_TIME for t in new) and all(a <= b for a, b in zip(new, new[1:])):
+                shifted.append(new)
+        if len(shifted) > j:
+            shifted = [shifted[k] for k in sorted(rng.choice(len(shifted), size=j, replace=False))]
+        return [
+            IPhyrePlan(clicks=tuple(Click(time=t, index=c.index) for t, c in zip(new, plan.clicks))) for new in shifted
+        ]
+
+    def distance(self, a: Action, b: Action) -> float:
+        """Mean over the blocks either plan clicks: |dt| / 15 s where both click it, 1 where only one does."""
+        ta = {c.index: c.time for c in self._check(a).clicks}
+        tb = {c.index: c.time for c in self._check(b).clicks}
+        blocks = ta.keys() | tb.keys()
+        if not blocks:
+            return 0.0
+        cost = [min(abs(ta[i] - tb[i]), MAX_TIME) / MAX_TIME if i in ta and i in tb else 1.0 for i in blocks]
+        return float(sum(cost) / len(blocks))
+
+    def mock(self, rng: np.random.Generator, history: Sequence[HistoryEntry]) -> str:
+        """DeepPHY's MOCK: ceil(0.9 N) to N distinct blocks, each at a time ~ U(0.1, 15) s rounded to 0.01."""
+        low = math.ceil(0.9 * self.n_blocks)
+        count = int(rng.integers(low, self.n_blocks + 1))
+        blocks = rng.choice(self.n_blocks, size=count, replace=False)
+        times = rng.uniform(*MOCK_TIME_RANGE, size=count)
+        return self.format(self.plan([Click(time=float(t), index=int(i)) for i, t in zip(blocks, times)]))
