@@ -128,8 +128,9 @@ def play_episode(
                 keyframes=list(keyframes),
             )
         )
-        for old in history[: max(0, len(history) - history_images)]:
-            old.keyframes = []  # keyframes of the last few attempts only
+        for i in range(max(0, len(history) - history_images)):
+            if history[i].keyframes:  # keyframes of the last few attempts only; copies, as requests hold the old ones
+                history[i] = history[i].model_copy(update={"keyframes": []})
     return EpisodeRecord(
         env=job.env,
         task_id=job.task_id,

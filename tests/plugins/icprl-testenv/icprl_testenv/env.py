@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import time
 
 import numpy as np
 from PIL import Image, ImageDraw
@@ -97,10 +98,13 @@ class TossEnv(PhysicsEnv):
     image_shape = (48, 96)
     codec = TossCodec()
 
-    def __init__(self, mode: str = "single", tasks: int = 12, render_mode="rgb_array", record_keyframes=True):
+    def __init__(
+        self, mode: str = "single", tasks: int = 12, delay: float = 0.0, render_mode="rgb_array", record_keyframes=True
+    ):
         if mode not in ("single", "steps", "carry"):
             raise ValueError(f"mode must be single, steps or carry, not {mode!r}")
         self.mode = mode
+        self.delay = float(delay)  # seconds per step, so that tests can kill a run halfway
         horizon = {"single": "single", "steps": "multi_step", "carry": "multi_step"}[mode]
         self.protocol = BenchmarkProtocol(
             name="toss",
@@ -136,6 +140,8 @@ class TossEnv(PhysicsEnv):
         self.trail: list[tuple[float, float]] = []
 
     def _apply(self, action):
+        if self.delay:
+            time.sleep(self.delay)
         x = landing(action.angle, action.power)
         self.last_landing = x
         v = 4.0 + 2.0 * action.power

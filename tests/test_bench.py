@@ -1,0 +1,123 @@
+"""`icprl bench` as a user runs it: outputs, resume after SIGKILL, workers, config errors, report and show."""
+
+import json
+import signal
+import subprocess
+import time
+
+import pytest
+from conftest import PluginVenv
+
+
+def episodes(out):
+    return [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+
+
+def key(e):
+    return e["env"], e["task_id"], e["run"]
+
+
+def test_outputs_follow_the_schema(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "run"
+    plugin_venv.icprl("bench", "--env", "toss", "--runs", "2", "--out", str(out), check=True)
+    lines = episodes(out)
+    assert len(lines) == 12
+    required = {"env", "task_id", "run", "seed", "policy", "world_model", "strategy", "solved", "attempts_used", "attempts"}
+    assert all(required <= set(e) for e in lines)
+    assert {"action_text", "valid", "error", "solved"} <= set(lines[0]["attempts"][0])
+    s = json.loads((out / "summary.json").read_text())["toss"]
+    assert s["episodes"] == 12 and s["runs"] == 2 and s["policy"] == "mock" and s["world_model"] is None
+    assert set(s["success_rate_at"]) == {"1", "2", "3", "4", "5"}
+    assert all(0.0 <= v <= 1.0 for v in s["success_rate_at"].values())
+    assert "toss Att. 5" in (out / "summary.md").read_text()
+    assert (out / "success_vs_attempts.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_sigkill_halfway_then_resume_records_every_episode_exactly_once(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "run"
+    args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.02", "--runs", "2",
+            "--batch-size", "1", "--out", str(out)]
+    proc = subprocess.Popen([plugin_venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        path = out / "episodes.jsonl"
+        if path.exists() and len(path.read_text().splitlines()) >= 10:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    partial = len((out / "episodes.jsonl").read_text().splitlines())
+    assert 10 <= partial < 40
+    plugin_venv.icprl(*args, "--resume", check=True)
+    lines = episodes(out)
+    assert len(lines) == 40 and len({key(e) for e in lines}) == 40
+
+
+def test_torn_last_line_is_dropped_on_resume(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "run"
+    args = ["bench", "--env", "toss", "--out", str(out)]
+    plugin_venv.icprl(*args, check=True)
+    text = (out / "episodes.jsonl").read_text().splitlines(keepends=True)
+    (out / "episodes.jsonl").write_text("".join(text[:3]) + text[3][:25])
+    plugin_venv.icprl(*args, "--resume", check=True)
+    assert len({key(e) for e in episodes(out)}) == len(episodes(out)) == 6
+
+
+def test_same_seed_same_records_whatever_the_workers(plugin_venv: PluginVenv, tmp_path):
+    runs = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        plugin_venv.icprl("bench", "--env", "toss", "--env-option", "mode=steps", "--runs", "2", "--seed", "7",
+                          "--batch-size", "2", "--workers", str(workers), "--out", str(out), check=True)
+        runs[workers] = sorted((json.dumps({k: v for k, v in e.items() if k != "duration_s"}, sort_keys=True)
+                                for e in episodes(out)))
+    assert runs[1] == runs[2] and len(runs[1]) == 12
+
+
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["--env", "nope"], "unknown environment 'nope'; choose from:"),
+        (["--env", "toss", "--policy", "psychic"], "unknown policy 'psychic'; choose from: mock"),
+        (["--env", "toss", "--world-model", "crystal"], "unknown world model 'crystal'; choose from:"),
+        (["--env", "toss", "--world-model", "oracle", "--strategy", "dice"], "choose from: lcb, optimist, perturbation"),
+        (["--env", "toss", "--runs", "0"], "Invalid value for '--runs'"),
+        (["--env", "toss", "--split", "dev"], "unknown split 'dev'"),
+        (["--env", "toss", "--env-option", "colour=red"], "bad options"),
+        (["--env", "toss", "--executor", "cloud"], "unknown executor 'cloud'; choose from: local"),
+    ],
+)
+def test_config_errors_exit_non_zero_with_one_line(plugin_venv: PluginVenv, tmp_path, args, expected):
+    result = plugin_venv.icprl("bench", *args, "--out", str(tmp_path / "run"))
+    assert result.returncode != 0
+    assert expected in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_existing_folder_needs_resume_and_resume_needs_the_same_config(plugin_venv: PluginVenv, tmp_path):
+    out = str(tmp_path / "run")
+    plugin_venv.icprl("bench", "--env", "toss", "--tasks", "2", "--out", out, check=True)
+    again = plugin_venv.icprl("bench", "--env", "toss", "--tasks", "2", "--out", out)
+    assert again.returncode != 0 and "--resume" in again.stderr
+    other = plugin_venv.icprl("bench", "--env", "toss", "--tasks", "2", "--seed", "3", "--out", out, "--resume")
+    assert other.returncode != 0 and "seed" in other.stderr
+
+
+def test_report_merges_runs_and_show_renders(plugin_venv: PluginVenv, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    plugin_venv.icprl("bench", "--env", "toss", "--out", str(a), check=True)
+    plugin_venv.icprl("bench", "--env", "toss", "--world-model", "oracle", "--samples", "8", "--out", str(b), check=True)
+    result = plugin_venv.icprl("report", str(a), str(b), "--out", str(tmp_path / "rep"), check=True)
+    table = (tmp_path / "rep" / "report.md").read_text()
+    assert "| mock | – |" in table and "| mock | oracle (perturbation) |" in table
+    assert (tmp_path / "rep" / "report.png").read_bytes()[:4] == b"\x89PNG"
+    assert "Att. 5" in result.stdout
+    png = tmp_path / "scene.png"
+    plugin_venv.icprl("show", "--env", "toss", "--task", "toss-03", "--annotated", "--out", str(png), check=True)
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    gif = tmp_path / "attempt.gif"
+    plugin_venv.icprl("show", "--env", "toss", "--run", str(a), "--task", "toss-01", "--out", str(gif), check=True)
+    assert gif.read_bytes()[:3] == b"GIF"
+    bad = plugin_venv.icprl("report", str(tmp_path))
+    assert bad.returncode != 0 and "no summary.json" in bad.stderr

@@ -1,0 +1,65 @@
+"""Plugin discovery through installed entry points: install, uninstall, broken, blocked, duplicate names."""
+
+from conftest import PluginVenv
+
+
+def names(listing, kind):
+    return {item["name"]: item for item in listing[kind]}
+
+
+def test_list_json_has_the_builtins_with_distribution_and_version(plugin_venv: PluginVenv):
+    listing = plugin_venv.listing()
+    assert set(listing) == {"environments", "policies", "world_models", "scoring_strategies", "executors",
+                            "annotators", "broken"}
+    assert names(listing, "policies")["mock"]["distribution"] == "icprl"
+    assert {"perturbation", "lcb"} <= set(names(listing, "scoring_strategies"))
+    assert "oracle" in names(listing, "world_models") and "local" in names(listing, "executors")
+    toss = names(listing, "environments")["toss"]
+    assert (toss["distribution"], toss["version"]) == ("icprl-testenv", "0.3.0")
+
+
+def test_a_plugin_appears_after_install_and_is_gone_after_uninstall(fresh_venv: PluginVenv):
+    assert "toss" not in names(fresh_venv.listing(), "environments")
+    fresh_venv.install("icprl-testenv")
+    listing = fresh_venv.listing()
+    assert "toss" in names(listing, "environments") and "optimist" in names(listing, "scoring_strategies")
+    fresh_venv.uninstall("icprl-testenv")
+    listing = fresh_venv.listing()
+    assert "toss" not in names(listing, "environments") and "optimist" not in names(listing, "scoring_strategies")
+
+
+def test_a_broken_plugin_is_listed_with_its_error_and_the_others_still_run(fresh_venv: PluginVenv, tmp_path):
+    fresh_venv.install("icprl-testenv")
+    fresh_venv.install("icprl-broken")
+    listing = fresh_venv.listing()
+    broken = names(listing, "broken")["broken"]
+    assert broken["distribution"] == "icprl-broken" and "broken on purpose" in broken["error"]
+    result = fresh_venv.icprl("bench", "--env", "toss", "--tasks", "2", "--out", str(tmp_path / "run"), check=True)
+    assert "toss: S.R.@1" in result.stdout
+    text = fresh_venv.icprl("list").stdout
+    assert "broken plugins:" in text and "broken on purpose" in text
+
+
+def test_disable_plugins_blocks_them_by_name(plugin_venv: PluginVenv):
+    listing = plugin_venv.listing(env={"ICPRL_DISABLE_PLUGINS": "testenv, lcb_missing,mock"})
+    assert "toss" not in names(listing, "environments")
+    assert "mock" not in names(listing, "policies")
+    assert "oracle" in names(listing, "world_models")
+
+
+def test_two_plugins_registering_one_name_is_an_error_naming_both(fresh_venv: PluginVenv):
+    fresh_venv.install("icprl-testenv")
+    fresh_venv.install("icprl-dupe")
+    result = fresh_venv.icprl("list")
+    assert result.returncode != 0
+    assert "icprl-testenv" in result.stderr and "icprl-dupe" in result.stderr and "'toss'" in result.stderr
+
+
+def test_a_third_party_strategy_is_usable_by_name(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "run"
+    plugin_venv.icprl("bench", "--env", "toss", "--tasks", "3", "--world-model", "oracle", "--strategy", "optimist",
+                      "--samples", "8", "--out", str(out), check=True)
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["toss"]["strategy"] == "optimist" and summary["toss"]["world_model"] == "oracle"

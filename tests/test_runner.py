@@ -1,0 +1,155 @@
+"""The episode runner: attempts, history, the three protocols, batching, seeds, failure isolation."""
+
+import numpy as np
+from icprl_testenv.env import TossEnv
+
+from icprl_core.agent import Agent
+from icprl_core.builtins.mock import MockPolicy
+from icprl_core.builtins.oracle import OracleWorldModel
+from icprl_core.builtins.scoring import PerturbationStrategy
+from icprl_core.models import EpisodeJob, SearchConfig
+from icprl_core.runner import drive, play_episode
+
+NAMES = {"policy": "scripted", "world_model": None, "strategy": None}
+
+
+class Scripted:
+    """Answers from a list, recording every batch it is asked."""
+
+    uses_images = True
+
+    def __init__(self, answers):
+        self.answers, self.calls, self.requests = list(answers), [], []
+
+    def propose(self, requests, n):
+        self.calls.append(len(requests))
+        self.requests += requests
+        return [[self.answers.pop(0) if self.answers else "Angle: 15, Power: 1" for _ in range(n)] for _ in requests]
+
+
+def play(env, policy, task="toss-01", attempts=None, agent=None, world_model=None):
+    job = EpisodeJob(env="toss", task_id=task, run=0, seed=11, attempts=attempts)
+    gen = play_episode(env, job, agent or Agent(), NAMES, history_images=2)
+    return drive([gen], policy, world_model)[0]
+
+
+def test_failed_attempts_and_invalid_output_go_into_the_history_and_each_uses_an_attempt():
+    policy = Scripted(["no idea", "Angle: 15, Power: 1", "Angle: 15, Power: 2", "Angle: 15, Power: 3"])
+    record = play(TossEnv(), policy, attempts=4)
+    assert record.attempts_used == 4 and not record.solved
+    first = record.attempts[0]
+    assert not first.valid and "expected 'Angle: A, Power: P'" in first.error
+    history = policy.requests[-1].history
+    assert [h.attempt for h in history] == [1, 2, 3]
+    assert history[0].outcome.startswith("Invalid action")
+    assert "landed at" in history[1].outcome
+    assert [len(h.keyframes) for h in history] == [0, 5, 5]  # keyframes of the last two attempts only
+    assert policy.requests[0].observation.image.shape == (48, 96, 3)
+
+
+def test_solving_ends_the_episode():
+    env = TossEnv()
+    target = env._targets[1]
+    from icprl_testenv.env import landing
+
+    best = min(((a, p) for a in (15, 30, 45, 60, 75) for p in range(1, 6)), key=lambda ap: abs(landing(*ap) - target))
+    assert abs(landing(*best) - target) <= 0.75
+    record = play(env, Scripted(["Angle: 15, Power: 1", f"Angle: {best[0]}, Power: {best[1]}"]))
+    assert record.solved and record.attempts_used == 2 and record.attempts[1].solved
+
+
+def test_multi_step_attempt_records_its_steps():
+    record = play(TossEnv(mode="steps"), Scripted(["x", "Angle: 45, Power: 1", "y"]))
+    assert record.max_attempts == 1 and record.attempts_used == 1
+    steps = record.attempts[0].steps
+    assert len(steps) == 4 and [s.valid for s in steps[:3]] == [False, True, False]
+    assert record.attempts[0].action_text.count("\n") == 3
+
+
+def test_carry_over_env_keeps_its_state_between_attempts():
+    env = TossEnv(mode="carry")
+    env.reset(options={"task_id": "toss-01"})
+    box = env.box
+    target_throw = min(((a, p) for a in (15, 30, 45, 60, 75) for p in range(1, 6)),
+                       key=lambda ap: abs(__import__("icprl_testenv.env").env.landing(*ap) - box))
+    text = f"Angle: {target_throw[0]}, Power: {target_throw[1]}"
+    record = play(env, Scripted([text, text]), attempts=2)
+    assert record.attempts[1].progress >= record.attempts[0].progress > 0  # the box stays pushed: no reset
+
+
+def test_lockstep_batches_policy_calls_across_episodes_and_results_do_not_depend_on_batching():
+    jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=5 + i) for i, t in enumerate(["toss-01", "toss-03", "toss-05"])]
+    names = {"policy": "mock", "world_model": None, "strategy": None}
+
+    class Counting(MockPolicy):
+        calls = []
+
+        def propose(self, requests, n):
+            self.calls.append(len(requests))
+            return super().propose(requests, n)
+
+    policy = Counting()
+    together = drive([play_episode(TossEnv(), j, Agent(), names) for j in jobs], policy, None)
+    assert policy.calls[0] == 3
+    alone = [drive([play_episode(TossEnv(), j, Agent(), names)], MockPolicy(), None)[0] for j in jobs]
+    strip = lambda r: r.model_dump(exclude={"duration_s"})  # noqa: E731
+    assert [strip(r) for r in together] == [strip(r) for r in alone]
+
+
+def test_an_episode_that_raises_does_not_lose_the_others():
+    class Exploding(TossEnv):
+        def _apply(self, action):
+            raise RuntimeError("engine blew up")
+
+    names = {"policy": "mock", "world_model": None, "strategy": None}
+    jobs = [EpisodeJob(env="toss", task_id="toss-01", run=0, seed=1), EpisodeJob(env="toss", task_id="toss-03", run=0, seed=2)]
+    results = drive([play_episode(Exploding(), jobs[0], Agent(), names), play_episode(TossEnv(), jobs[1], Agent(), names)],
+                    MockPolicy(), None)
+    assert isinstance(results[0], RuntimeError) and results[1].attempts_used >= 1
+
+
+def test_search_batches_first_scores_and_never_repeats_a_query():
+    class CountingOracle(OracleWorldModel):
+        def __init__(self):
+            self.batches, self.texts = [], []
+
+        def predict(self, queries):
+            self.batches.append(len(queries))
+            self.texts += [(q.action_text, q.temperature) for q in queries]
+            return super().predict(queries)
+
+    wm = CountingOracle()
+    agent = Agent(PerturbationStrategy(), SearchConfig(samples=16, budget=8), uses_world_model=True)
+    record = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=wm)
+    assert len(wm.texts) == len(set(wm.texts))
+    assert wm.batches[0] > 1  # candidates and their neighbors in one call
+    search = record.attempts[0].search[0]
+    assert search["stop"] in {"budget", "same_pick", "success"} and search["candidates"] >= 1
+
+
+def test_oracle_does_not_disturb_the_episode():
+    env = TossEnv(mode="steps")
+    env.reset(options={"task_id": "toss-03"})
+    env.step("Angle: 45, Power: 2")
+    before = (env.box, env._steps)
+    from icprl_core.models import DecisionRequest, WorldModelQuery
+
+    request = DecisionRequest(env="toss", task_id="toss-03", protocol=env.protocol, observation=env.observation,
+                              attempt=1, seed=0, codec=env.codec, simulator=env)
+    p = OracleWorldModel().predict([WorldModelQuery(request=request, action_text="Angle: 60, Power: 3")])
+    assert 0.0 <= p[0].p_succ <= 1.0
+    assert (env.box, env._steps) == before
+
+
+def test_mock_invalid_share_and_determinism():
+    from icprl_core.models import DecisionRequest
+
+    env = TossEnv()
+    env.reset(options={"task_id": "toss-01"})
+    request = DecisionRequest(env="toss", task_id="toss-01", protocol=env.protocol, observation=env.observation,
+                              attempt=1, seed=42, codec=env.codec)
+    texts = MockPolicy(invalid_share=0.5).propose([request], 400)[0]
+    share = sum(1 for t in texts if "Angle" not in t) / 400
+    assert 0.4 < share < 0.6
+    assert texts == MockPolicy(invalid_share=0.5).propose([request], 400)[0]
+    assert np.all([t.startswith("Angle") for t in MockPolicy().propose([request], 50)[0]])
