@@ -1,0 +1,82 @@
+"""The project's solver: a beam search over action sequences (waiting included), each candidate replayed exactly.
+
+pymunk cannot restore a copied world exactly (joint impulses are not copied), so every sequence is simulated from
+the level's start: what the solver returns is what the env will replay.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from icprl_envs_cutrope.codec import CutRopeAction, CutRopeCodec
+from icprl_envs_cutrope.levels import Level
+from icprl_envs_cutrope.physics import CutRopeWorld
+from icprl_envs_cutrope.play import scene_view, step_world
+
+MAX_STEPS = 10
+BEAM = 6
+STATE_CELL = 6.0  # px: sequences that leave the candy in the same cell with the same objects used are one state
+
+
+@dataclass
+class Rollout:
+    """A replayed sequence: the world after it and how many of its actions ran before the candy was eaten or lost."""
+
+    world: CutRopeWorld
+    steps: int
+
+
+def replay(level: Level, actions: list[CutRopeAction]) -> Rollout:
+    """Simulate `actions` from the level's start (stopping once the candy is eaten or lost)."""
+    world = CutRopeWorld(level)
+    steps = 0
+    for action in actions:
+        if world.state.status != "running":
+            break
+        step_world(world, action)
+        steps += 1
+    return Rollout(world, steps)
+
+
+def codec_for(world: CutRopeWorld) -> CutRopeCodec:
+    """A codec bound to `world`, whose `actions()` are the actions valid in it now."""
+    return CutRopeCodec(lambda: scene_view(world))
+
+
+def solve(level: Level, max_sims: int = 400, max_seconds: float = 20.0) -> list[CutRopeAction] | None:
+    """A sequence of at most 10 actions that gets the candy eaten, or None within the budget."""
+    started = time.perf_counter()
+    beam: list[tuple[CutRopeAction, ...]] = [()]
+    sims = 0
+    for _depth in range(MAX_STEPS):
+        scored: dict[tuple, tuple[float, tuple[CutRopeAction, ...]]] = {}
+        for prefix in beam:
+            parent = replay(level, list(prefix)).world
+            for action in codec_for(parent).actions():
+                if sims >= max_sims or time.perf_counter() - started > max_seconds:
+                    return None
+                sequence = (*prefix, action)
+                world = replay(level, list(sequence)).world
+                sims += 1
+                if world.state.status == "eaten":
+                    return list(sequence)
+                if world.state.status == "lost":
+                    continue
+                key = _state_key(world)
+                score = world.progress() + 0.5 * world.closest_progress()
+                if key not in scored or scored[key][0] < score:
+                    scored[key] = (score, sequence)
+        if not scored:
+            return None
+        beam = [seq for _, seq in sorted(scored.values(), key=lambda item: -item[0])[:BEAM]]
+    return None
+
+
+def _state_key(world: CutRopeWorld) -> tuple:
+    x, y = world.candy_position()
+    s = world.state
+    return (
+        round(x / STATE_CELL), round(y / STATE_CELL), frozenset(s.pins_cut), frozenset(s.active_attached),
+        frozenset(s.active_cut), frozenset(s.bubbles_popped), s.bubble_holding,
+    )
