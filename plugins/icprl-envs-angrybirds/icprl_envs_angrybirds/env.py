@@ -1,0 +1,112 @@
+"""`AngryBirdsEnv`: DeepPHY's Angry Birds protocol on the headless simulator — one attempt, one shot per step, as many
+steps as the level has birds; solved when every pig is gone; progress is the share of pigs destroyed.
+
+Plays the project's 34 levels (package data), or Science Birds / Phy-Q level files given as `level_files`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
+from icprl_core.models import BenchmarkProtocol
+
+from icprl_envs_angrybirds.codec import AngryBirdsCodec, Shot
+from icprl_envs_angrybirds.levels import Level, load_science_birds_file, packaged_tasks
+from icprl_envs_angrybirds.physics import ShotReport, World
+from icprl_envs_angrybirds.prompts import prompt_pieces
+from icprl_envs_angrybirds.render import IMAGE_SHAPE, annotate_world, render_world
+
+
+def _protocol(max_birds: int) -> BenchmarkProtocol:
+    return BenchmarkProtocol(
+        name="angrybirds",
+        horizon="multi_step",
+        max_attempts=1,
+        max_steps_per_attempt=max_birds,
+        resets_between_attempts=True,
+        default_strategy="perturbation",
+        prompts=prompt_pieces(max_birds),
+    )
+
+
+class AngryBirdsEnv(PhysicsEnv):
+    """The Angry-Birds-style environment. `protocol.max_steps_per_attempt` is the loaded level's number of birds."""
+
+    codec = AngryBirdsCodec()
+    image_shape = IMAGE_SHAPE
+    default_split = "test"
+    protocol = _protocol(max(len(level.birds) for level in packaged_tasks().levels.values()))
+
+    def __init__(self, level_files: Sequence[str | Path] | str | None = None, life_quirk: bool = False,
+                 render_mode: str | None = "rgb_array", record_keyframes: bool = True) -> None:
+        if level_files is None:
+            tasks = packaged_tasks()
+            self._levels: dict[str, Level] = dict(tasks.levels)
+            self._splits = tasks.splits
+        else:
+            files = [level_files] if isinstance(level_files, (str, Path)) else list(level_files)
+            loaded = [load_science_birds_file(path) for path in files]
+            self._levels = {level.id: level for level in loaded}
+            self._splits = {"test": [level.id for level in loaded]}
+        self.life_quirk = bool(life_quirk)
+        self.world: World | None = None
+        super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
+
+    def task_ids(self, split: str = "test") -> list[str]:
+        if split not in self._splits:
+            raise ValueError(f"angrybirds has the splits {', '.join(self._splits)} (DeepPHY's levels are evaluation "
+                             f"only), not {split!r}")
+        return list(self._splits[split])
+
+    def level(self, task_id: str) -> Level:
+        return self._levels[task_id]
+
+    def _load(self, task_id: str) -> None:
+        level = self._levels[task_id]  # KeyError for an unknown id
+        self.world = World(level, life_quirk=self.life_quirk)
+        if self.protocol.max_steps_per_attempt != len(level.birds):
+            self.protocol = _protocol(len(level.birds))
+
+    def _outcome(self, report: ShotReport) -> StepOutcome:
+        world = self.world
+        keyframes = []
+        if self.record_keyframes and report.poses:
+            keyframes = [render_world(world, report.poses[i]) for i in keyframe_indices(len(report.poses))]
+        events = list(report.events)
+        events.append(f"{world.pigs_left} of {world.pigs_total} pigs left; {len(world.birds_left)} birds left.")
+        return StepOutcome(
+            solved=world.solved,
+            progress=world.progress(),
+            terminated=world.solved or not world.birds_left,
+            keyframes=keyframes,
+            events=events,
+            info={"pigs_left": world.pigs_left, "birds_left": list(world.birds_left), "sim_steps": report.steps},
+        )
+
+    def _apply(self, action: Shot) -> StepOutcome:
+        return self._outcome(self.world.shoot(action.angle, action.power, record_poses=self.record_keyframes))
+
+    def _idle(self) -> StepOutcome:
+        return self._outcome(self.world.idle(record_poses=self.record_keyframes))
+
+    def _progress(self) -> float:
+        return self.world.progress() if self.world else 0.0
+
+    def _render_raw(self) -> np.ndarray:
+        return render_world(self.world)
+
+    def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        return annotate_world(self.world, raw)
+
+    def _state_text(self) -> str:
+        world = self.world
+        queue = [kind[4:] for kind in world.birds_left]
+        pigs = ", ".join(t.label for t in world.alive("pig")) or "none"
+        current = queue[0] if queue else "none (no birds left)"
+        after = ", ".join(queue[1:]) or "none"
+        return (f"Level {self.task_id}. Bird on the slingshot: {current}. Birds after it: {after}. "
+                f"Pigs left: {world.pigs_left} of {world.pigs_total} ({pigs}). Shots taken: {world.shots}.")
