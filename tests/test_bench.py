@@ -6,7 +6,7 @@ import subprocess
 import time
 
 import pytest
-from conftest import PluginVenv
+from venvs import PluginVenv
 
 
 def episodes(out):

@@ -1,6 +1,6 @@
 """Plugin discovery through installed entry points: install, uninstall, broken, blocked, duplicate names."""
 
-from conftest import PluginVenv
+from venvs import PluginVenv
 
 
 def names(listing, kind):
