@@ -26,13 +26,19 @@ WITHIN_SHARE = 0.2
 SPLIT_SEED = 20250101
 
 
-def load_task_file(path: str | Path) -> list[Task]:
+def load_task_file(path: str | Path) -> tuple[Task, ...]:
     """Tasks from a JSON (or gzip JSON) list in the reference schema; reference solutions become known solutions."""
-    path = Path(path)
+    path = Path(path).resolve()
+    return _load_task_file(path, path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=4)
+def _load_task_file(path: Path, mtime_ns: int) -> tuple[Task, ...]:
+    """Cached per file version: envs built for the same file share its parsed tasks."""
     opener = gzip.open if path.suffix == ".gz" else open
     with opener(path, "rt", encoding="utf-8") as fh:
         raw = json.load(fh)
-    return parse_tasks(raw)
+    return tuple(parse_tasks(raw))
 
 
 def parse_tasks(raw: object) -> list[Task]:
