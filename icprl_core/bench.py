@@ -66,7 +66,12 @@ def plan_jobs(config: BenchConfig) -> list[EpisodeJob]:
     """Every episode of the run, in a fixed order: run, env, task."""
     task_lists = {}
     for env_name in config.envs:
-        env = registry().make_environment(env_name, **config.env_options.get(env_name, {}))
+        try:
+            env = registry().make_environment(env_name, **config.env_options.get(env_name, {}))
+        except RegistryError:
+            raise
+        except Exception as exc:  # a plugin's own failure (missing data, bad option value): one line, not a traceback
+            raise BenchError(f"{env_name}: cannot be built: {type(exc).__name__}: {exc}") from None
         try:
             ids = env.task_ids(config.split)
         except KeyError as exc:
