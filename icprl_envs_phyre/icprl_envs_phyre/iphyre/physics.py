@@ -11,6 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import pymunk
+from pymunk._chipmunk_cffi import lib as _chipmunk
+
 
 from icprl_envs_phyre.iphyre.game import Click, GameParams
 
@@ -24,6 +26,10 @@ MASS = 1.0
 # iphyre computes a dynamic block's moment from a zero-length segment: 66.67 whatever the bar's length.
 DYNAMIC_BLOCK_MOMENT = pymunk.moment_for_segment(MASS, (0, 0), (0, 0), SEGMENT_RADIUS)
 SPRING_REST_LENGTH, SPRING_STIFFNESS, SPRING_DAMPING = 20.0, 1.0, 0.3
+# pymunk's own C binding, for the two calls of the inner loop: `Body.position` builds a Vec2d per read and
+# `Space.step` adds bookkeeping for callbacks and deferred adds/removals that this loop never uses; on these small
+# scenes both cost as much as the physics itself. The version pin (<7.4) keeps this API.
+_position = _chipmunk.cpBodyGetPosition
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,18 @@ class World:
             self._constrain(i, j, spring)
         self.ball_bodies = self.bodies[len(params.block) :]
 
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Empty the space. pymunk's spaces and bodies sit in reference cycles, and the cycle collector may free a
+        body before the space that still lists it, which corrupts Chipmunk's memory; an empty space is safe."""
+        space = self.space
+        space.remove(*space.constraints, *space.shapes, *space.bodies)
+
     def _add(self, body: pymunk.Body, shape: pymunk.Shape) -> None:
         shape.elasticity = ELASTICITY
         shape.friction = FRICTION
@@ -138,6 +156,12 @@ class World:
         )
 
 
+def initial_pose(params: GameParams) -> Pose:
+    """Where everything starts."""
+    with World(params) as world:
+        return world.pose()
+
+
 def click_frames(clicks: Sequence[Click], fps: int) -> list[int]:
     """The frame on which each click lands under DeepPHY's runner: a float clock that adds 1/fps per frame, a click
     due once `clock >= time`, at most one click per frame (a later one waits). Clicks must be sorted by time."""
@@ -156,42 +180,42 @@ def run_plan(params: GameParams, clicks: Sequence[Click], fps: int, record_poses
     """Play one episode: the clicks at their frames, one physics step per frame, until every ball is below the
     screen (solved) or the 15 s clock runs out. With `record_poses`, keep the pose after each step that follows the
     last click (the frames the keyframes are drawn from)."""
-    world = World(params)
-    frames = click_frames(clicks, fps)
-    plan = dict(zip(frames, clicks))
-    eliminated: list[bool] = []
-    balls = world.ball_bodies
-    out_steps: list[int | None] = [None] * len(balls)
-    poses: list[Pose] = []
-    last_click = frames[-1] if frames else -1
-    step_dt, clock, step, solved = 1 / fps, 0.0, 0, False
-    space_step = world.space.step
-    while clock < MAX_TIME:
-        click = plan.get(step)
-        if click is not None:
-            eliminated.append(world.eliminate(click.index) is not None)
-        space_step(step_dt)
-        step += 1
-        if record_poses and step > last_click:
-            poses.append(world.pose())
-        below = 0
-        for k, body in enumerate(balls):
-            if body.position.y > SCREEN:
-                below += 1
-                if out_steps[k] is None:
+    with World(params) as world:
+        frames = click_frames(clicks, fps)
+        plan = dict(zip(frames, clicks))
+        eliminated: list[bool] = []
+        balls = [body._body for body in world.ball_bodies]
+        out_steps: list[int | None] = [None] * len(balls)
+        never_out = list(range(len(balls)))  # balls not yet seen below the screen
+        poses: list[Pose] = []
+        last_click = frames[-1] if frames else -1
+        step_dt, clock, step, solved = 1 / fps, 0.0, 0, False
+        space, space_step = world.space._space, _chipmunk.cpSpaceStep  # see _position
+        while clock < MAX_TIME:
+            click = plan.get(step)
+            if click is not None:
+                eliminated.append(world.eliminate(click.index) is not None)
+            space_step(space, step_dt)
+            step += 1
+            if record_poses and step > last_click:
+                poses.append(world.pose())
+            for k in never_out[:]:
+                if _position(balls[k]).y > SCREEN:
                     out_steps[k] = step
-        if below == len(balls):
-            solved = True
-            break
-        clock += step_dt
-    return Rollout(
-        solved=solved,
-        steps=step,
-        click_steps=frames[: len(eliminated)],
-        eliminated=eliminated,
-        balls_out=sum(1 for body in balls if body.position.y > SCREEN),
-        ball_out_steps=out_steps,
-        fps=fps,
-        final=poses[-1] if poses else world.pose(),
-        poses=poses,
-    )
+                    never_out.remove(k)
+            # solved once every ball is below the screen at the same time (a spring may pull one back up)
+            if not never_out and all(_position(ball).y > SCREEN for ball in balls):
+                solved = True
+                break
+            clock += step_dt
+        return Rollout(
+            solved=solved,
+            steps=step,
+            click_steps=frames[: len(eliminated)],
+            eliminated=eliminated,
+            balls_out=sum(1 for ball in balls if _position(ball).y > SCREEN),
+            ball_out_steps=out_steps,
+            fps=fps,
+            final=poses[-1] if poses else world.pose(),
+            poses=poses,
+        )

@@ -1,0 +1,63 @@
+"""Speed of the `iphyre` simulator: simulated seconds per wall second on one core, no rendering.
+
+Workload (the reference README's): the 40 official games x 15 s at 60 fps with no clicks, the success test after
+every step. Baseline: the original simulator (pip `iphyre` 0.2.3, which needs pymunk 6, so it runs in its own virtual
+environment, `--original-python`), both its batch `IPHYRE.simulate` call and the per-step `env.step` loop that
+DeepPHY uses; the rounds alternate ours / original so that both see the same machine load.
+
+    python benchmarks/iphyre_speed.py [--rounds 3] [--original-python /tmp/iphyre-venv/bin/python]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import time
+from pathlib import Path
+
+from icprl_envs_phyre.iphyre.physics import MAX_TIME, run_plan
+from icprl_envs_phyre.iphyre.tasks import load_task_file
+
+DEFAULT_REFERENCE = "/work/shared/reference/iphyre/games_and_solutions_dev.json"
+ORIGINAL_SCRIPT = Path(__file__).with_name("iphyre_speed_original.py")
+FPS = 60
+
+
+def ours(games) -> float:
+    """Simulated seconds per wall second over the workload."""
+    start = time.perf_counter()
+    simulated = 0.0
+    for game in games:
+        simulated += run_plan(game.params, [], FPS).steps / FPS
+    return simulated / (time.perf_counter() - start)
+
+
+def original(python: str, mode: str) -> float:
+    out = subprocess.run([python, str(ORIGINAL_SCRIPT), mode, str(FPS)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])["sim_s_per_wall_s"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reference", default=DEFAULT_REFERENCE)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--original-python", help="python of a virtualenv with iphyre==0.2.3 and pymunk 6")
+    args = parser.parse_args()
+    games = load_task_file(args.reference).games
+    results: dict[str, list[float]] = {"ours": [], "original simulate": [], "original env.step loop": []}
+    for _ in range(args.rounds):
+        results["ours"].append(ours(games))
+        if args.original_python:
+            results["original simulate"].append(original(args.original_python, "simulate"))
+            results["original env.step loop"].append(original(args.original_python, "step"))
+    print(f"workload: {len(games)} official games x {MAX_TIME:g} s at {FPS} fps, no clicks, no rendering, one core")
+    for name, values in results.items():
+        if values:
+            print(f"{name:24s} best {max(values):8.0f}  median {sorted(values)[len(values) // 2]:8.0f} simulated s / wall s")
+    if not args.original_python:
+        print("original: not measured (give --original-python); the issue quotes about 4,000 (simulate) and 320 (step loop)")
+
+
+if __name__ == "__main__":
+    main()
