@@ -263,50 +263,39 @@ def resolve_ball_cushion(phys: Physics, v, w, n):
 # ---- event prediction -------------------------------------------------------------------------------------------
 def _first_entry_times(A: np.ndarray, B: np.ndarray, C: np.ndarray, rad: np.ndarray) -> np.ndarray:
     """For relative motions d(t) = A t^2 + B t + C (K x 2), the first t > 0 where |d| falls through rad (inf if
-    none): the smallest real positive root of |d|^2 - rad^2 where it is decreasing."""
+    none): the smallest real positive root of |d|^2 - rad^2 where it is decreasing (companion-matrix eigenvalues,
+    polished by a Newton step; a motion without relative acceleration reduces to a quadratic)."""
+    a4 = (A * A).sum(1)
+    a3 = 2 * (A * B).sum(1)
+    a2 = (B * B).sum(1) + 2 * (A * C).sum(1)
+    a1 = 2 * (B * C).sum(1)
+    a0 = (C * C).sum(1) - rad * rad
     K = len(rad)
-    out = np.full(K, np.inf)
-    if K == 0:
-        return out
-    a4 = np.einsum("ij,ij->i", A, A)
-    a3 = 2 * np.einsum("ij,ij->i", A, B)
-    a2 = np.einsum("ij,ij->i", B, B) + 2 * np.einsum("ij,ij->i", A, C)
-    a1 = 2 * np.einsum("ij,ij->i", B, C)
-    a0 = np.einsum("ij,ij->i", C, C) - rad * rad
-    # a root can exist only if the motion comes near: skip pairs that start outside and never approach
-    moving = (a4 > 0) | (a2 > 0)
-    quartic = moving & (a4 > 1e-18)
-    roots = np.full((K, 4), np.nan, dtype=complex)
-    if quartic.any():
-        idx = np.nonzero(quartic)[0]
-        comp = np.zeros((len(idx), 4, 4))
-        comp[:, 0, 0] = -a3[idx] / a4[idx]
-        comp[:, 0, 1] = -a2[idx] / a4[idx]
-        comp[:, 0, 2] = -a1[idx] / a4[idx]
-        comp[:, 0, 3] = -a0[idx] / a4[idx]
+    quartic = a4 > 1e-18
+    if quartic.all():
+        comp = np.zeros((K, 4, 4))
+        comp[:, 0, 0], comp[:, 0, 1], comp[:, 0, 2], comp[:, 0, 3] = -a3 / a4, -a2 / a4, -a1 / a4, -a0 / a4
         comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
-        roots[idx] = np.linalg.eigvals(comp)
-    quad = moving & ~quartic & (a2 > 1e-18)
-    if quad.any():
-        idx = np.nonzero(quad)[0]
-        disc = a1[idx] ** 2 - 4 * a2[idx] * a0[idx]
-        sq = np.sqrt(np.maximum(disc, 0.0))
-        ok = disc >= 0
-        roots[idx, 0] = np.where(ok, (-a1[idx] - sq) / (2 * a2[idx]), np.nan)
-        roots[idx, 1] = np.where(ok, (-a1[idx] + sq) / (2 * a2[idx]), np.nan)
+        roots = np.linalg.eigvals(comp)
+    else:
+        roots = np.full((K, 4), np.nan, dtype=complex)
+        for k in range(K):
+            coeffs = np.array([a4[k], a3[k], a2[k], a1[k], a0[k]])
+            nz = np.nonzero(np.abs(coeffs) > 1e-18)[0]
+            if len(nz) and nz[0] < 4:
+                r = np.roots(coeffs[nz[0]:])
+                roots[k, : len(r)] = r
     t = roots.real
-    real = np.abs(roots.imag) <= 1e-7 * (1 + np.abs(t))
-    t = np.where(real, t, np.nan)
-    co = np.stack([a4, a3, a2, a1, a0], axis=1)[:, :, None]
-    for _ in range(2):  # polish the eigenvalue roots with Newton steps on the quartic
-        f = (((co[:, 0] * t + co[:, 1]) * t + co[:, 2]) * t + co[:, 3]) * t + co[:, 4]
-        df = ((4 * co[:, 0] * t + 3 * co[:, 1]) * t + 2 * co[:, 2]) * t + co[:, 3]
-        step = np.where(np.abs(df) > 1e-300, f / np.where(df == 0, 1, df), 0.0)
-        t = np.where(np.abs(step) < 1e-3, t - step, t)
-    df = ((4 * co[:, 0] * t + 3 * co[:, 1]) * t + 2 * co[:, 2]) * t + co[:, 3]
-    valid = (t > _EPS_T) & (df < 0)
-    t = np.where(valid, t, np.inf)
-    return np.minimum(out, np.nanmin(np.where(np.isnan(t), np.inf, t), axis=1))
+    t = np.where(np.abs(roots.imag) <= 1e-7 * (1 + np.abs(t)), t, np.nan)
+    c4, c3, c2, c1, c0 = a4[:, None], a3[:, None], a2[:, None], a1[:, None], a0[:, None]
+    f = (((c4 * t + c3) * t + c2) * t + c1) * t + c0
+    df = ((4 * c4 * t + 3 * c3) * t + 2 * c2) * t + c1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = f / df
+    t = np.where(np.abs(step) < 1e-4, t - step, t)
+    df = ((4 * c4 * t + 3 * c3) * t + 2 * c2) * t + c1
+    t = np.where((t > _EPS_T) & (df < 0), t, np.inf)
+    return np.min(t, axis=1)
 
 
 @dataclass
@@ -333,11 +322,52 @@ class ShotResult:
     def pocketed(self) -> list[tuple[str, str, float]]:
         return [(e.ball, e.other or "", e.t) for e in self.events if e.kind == "ball_pocket"]
 
+    def positions_at(self, system: BallSystem, t: float) -> dict[str, tuple[float, float]]:
+        """Where the balls of `system` (the system this shot was simulated on) were at time t of the shot."""
+        k = max(0, int(np.searchsorted(self.times, t, side="right")) - 1)
+        frame = system.copy()
+        frame.r, frame.v, frame.w, frame.s = (x.copy() for x in self.states[k])
+        frame._advance(min(t, self.duration) - self.times[k])
+        return frame.positions()
+
     def first_ball_hit(self, cue_id: str = "cue") -> str | None:
         for e in self.events:
             if e.kind == "ball_ball" and cue_id in (e.ball, e.other):
                 return e.other if e.ball == cue_id else e.ball
         return None
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """The table's collision geometry in the arrays event prediction uses."""
+
+    p1: np.ndarray
+    seg_dir: np.ndarray
+    seg_len: np.ndarray
+    seg_n: np.ndarray
+    targets: np.ndarray
+    radii: np.ndarray
+    nc: int
+
+
+_GEOMETRY: dict[int, tuple[Physics, _Geometry]] = {}
+
+
+def _geometry(phys: Physics) -> _Geometry:
+    cached = _GEOMETRY.get(id(phys))
+    if cached is not None and cached[0] is phys:
+        return cached[1]
+    tab, R = phys.table, phys.ball.R
+    seg = tab.linear_p2 - tab.linear_p1
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    seg_dir = seg / seg_len[:, None]
+    geo = _Geometry(
+        p1=tab.linear_p1, seg_dir=seg_dir, seg_len=seg_len, seg_n=np.stack([-seg_dir[:, 1], seg_dir[:, 0]], axis=1),
+        targets=np.vstack([tab.circular_xy, tab.pocket_xy]), radii=np.concatenate([tab.circular_r + R, tab.pocket_r]),
+        nc=len(tab.circular_r),
+    )
+    _GEOMETRY[id(phys)] = (phys, geo)
+    return geo
 
 
 class BallSystem:
@@ -367,33 +397,31 @@ class BallSystem:
 
     # ---- analytic motion within a state ---------------------------------------------------------------------
     def _slip(self) -> np.ndarray:
+        """Velocity of each ball's cloth contact point (zero when rolling)."""
         R = self.phys.ball.R
-        return np.stack([self.v[:, 0] - R * self.w[:, 1], self.v[:, 1] + R * self.w[:, 0]], axis=1)
+        u = self.v.copy()
+        u[:, 0] -= R * self.w[:, 1]
+        u[:, 1] += R * self.w[:, 0]
+        return u
 
-    def _coefficients(self) -> tuple[np.ndarray, np.ndarray]:
-        """A, B of r(t) = r + B t + A t^2 for every ball in its current state."""
-        g, bp = self.phys.ball.g, self.phys.ball
-        A = np.zeros_like(self.r)
-        B = np.where((self.s == SLIDING)[:, None] | (self.s == ROLLING)[:, None], self.v, 0.0)
-        u = self._slip()
-        un = np.linalg.norm(u, axis=1)
-        sl = (self.s == SLIDING) & (un > 0)
-        A[sl] = -0.5 * bp.u_s * g * u[sl] / un[sl, None]
-        vn = np.linalg.norm(self.v, axis=1)
-        ro = (self.s == ROLLING) & (vn > 0)
-        A[ro] = -0.5 * bp.u_r * g * self.v[ro] / vn[ro, None]
-        return A, B
-
-    def _transition_times(self) -> np.ndarray:
+    def _motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A, B of r(t) = r + B t + A t^2 for every ball in its current state, and its time to the next transition."""
         bp, g = self.phys.ball, self.phys.ball.g
-        out = np.full(len(self.ids), np.inf)
-        un = np.linalg.norm(self._slip(), axis=1)
-        vn = np.linalg.norm(self.v, axis=1)
-        spin = np.abs(self.w[:, 2]) * 2 * bp.R / (5 * bp.u_sp * g)
-        out = np.where(self.s == SLIDING, 2 * un / (7 * bp.u_s * g), out)
-        out = np.where(self.s == ROLLING, vn / (bp.u_r * g), out)
-        out = np.where(self.s == SPINNING, spin, out)
-        return out
+        u = self._slip()
+        un = np.hypot(u[:, 0], u[:, 1])
+        vn = np.hypot(self.v[:, 0], self.v[:, 1])
+        sl = (self.s == SLIDING) & (un > 0)
+        ro = (self.s == ROLLING) & (vn > 0)
+        A = np.zeros_like(self.r)
+        A[sl] = (-0.5 * bp.u_s * g / un[sl])[:, None] * u[sl]
+        A[ro] = (-0.5 * bp.u_r * g / vn[ro])[:, None] * self.v[ro]
+        B = np.where((sl | ro)[:, None], self.v, 0.0)
+        trans = np.full(len(self.s), np.inf)
+        trans[self.s == SLIDING] = 2 * un[self.s == SLIDING] / (7 * bp.u_s * g)
+        trans[self.s == ROLLING] = vn[self.s == ROLLING] / (bp.u_r * g)
+        sp = self.s == SPINNING
+        trans[sp] = np.abs(self.w[sp, 2]) * 2 * bp.R / (5 * bp.u_sp * g)
+        return A, B, trans
 
     def _advance(self, dt: float) -> None:
         """Move every ball dt along its current state's closed-form motion."""
@@ -401,26 +429,26 @@ class BallSystem:
             return
         bp, g = self.phys.ball, self.phys.ball.g
         R = bp.R
-        moving = self.s != POCKETED
-        spin_dec = 5 * bp.u_sp * g / (2 * R) * dt
+        live = self.s != POCKETED
         wz = self.w[:, 2]
-        self.w[:, 2] = np.where(moving, np.sign(wz) * np.maximum(np.abs(wz) - spin_dec, 0.0), wz)
-        u = self._slip()
-        un = np.linalg.norm(u, axis=1)
-        sl = (self.s == SLIDING) & (un > 0)
+        self.w[:, 2] = np.where(live, np.sign(wz) * np.maximum(np.abs(wz) - 5 * bp.u_sp * g / (2 * R) * dt, 0.0), wz)
+        sl = self.s == SLIDING
         if sl.any():
-            uh = u[sl] / un[sl, None]
+            u = self._slip()[sl]
+            un = np.hypot(u[:, 0], u[:, 1])
+            uh = u / np.where(un > 0, un, 1.0)[:, None]
             self.r[sl] += self.v[sl] * dt - 0.5 * bp.u_s * g * dt * dt * uh
             self.v[sl] -= bp.u_s * g * dt * uh
             k = 5 * bp.u_s * g / (2 * R) * dt
-            self.w[sl, 0] += -k * uh[:, 1]
+            self.w[sl, 0] -= k * uh[:, 1]
             self.w[sl, 1] += k * uh[:, 0]
         ro = self.s == ROLLING
         if ro.any():
-            vn = np.linalg.norm(self.v[ro], axis=1)
-            vh = self.v[ro] / np.where(vn > 0, vn, 1.0)[:, None]
-            self.r[ro] += self.v[ro] * dt - 0.5 * bp.u_r * g * dt * dt * vh
-            self.v[ro] -= bp.u_r * g * dt * vh
+            v = self.v[ro]
+            vn = np.hypot(v[:, 0], v[:, 1])
+            vh = v / np.where(vn > 0, vn, 1.0)[:, None]
+            self.r[ro] += v * dt - 0.5 * bp.u_r * g * dt * dt * vh
+            self.v[ro] = v - bp.u_r * g * dt * vh
             self.w[ro, 0] = -self.v[ro, 1] / R
             self.w[ro, 1] = self.v[ro, 0] / R
 
@@ -464,72 +492,41 @@ class BallSystem:
         self.s[i] = SLIDING
 
     def simulate(self, record: bool = False) -> ShotResult:
-        """Run until every ball is at rest or pocketed. `record` keeps the timeline for drawing frames."""
-        tab, R = self.phys.table, self.phys.ball.R
+        """Run until every ball is at rest or pocketed. `record` keeps the timeline for drawing frames.
+
+        Predicted event times are absolute and cached: an event changes the motion of one or two balls, so only
+        their predictions are solved again (a pair's polynomial holds until either ball's next transition)."""
         result = ShotResult()
         now = 0.0
         if record:
             result.times.append(0.0)
             result.states.append((self.r.copy(), self.v.copy(), self.w.copy(), self.s.copy()))
         n = len(self.ids)
-        iu, ju = np.triu_indices(n, 1)
-        seg = tab.linear_p2 - tab.linear_p1
-        seg_len = np.linalg.norm(seg, axis=1)
-        seg_dir = seg / seg_len[:, None]
-        seg_n = np.stack([-seg_dir[:, 1], seg_dir[:, 0]], axis=1)
+        geo = _geometry(self.phys)
+        self._trans = np.full(n, np.inf)
+        self._pair = np.full((n, n), np.inf)
+        self._rail = np.full(n, np.inf)
+        self._rail_what: list[tuple[str, int]] = [("", -1)] * n
+        self._predict(list(range(n)), now, geo)
         for _ in range(MAX_EVENTS):
-            live = self.s != POCKETED
-            mov = (self.s == SLIDING) | (self.s == ROLLING)
-            if not mov.any() and not (self.s == SPINNING).any():
+            t_tr, t_pair, t_rail = self._trans.min(), self._pair.min(), self._rail.min()
+            best_t = min(t_tr, t_pair, t_rail)
+            if not np.isfinite(best_t):
                 break
-            A, B = self._coefficients()
-            best_t, best = np.inf, None
-            trans = self._transition_times()
-            k = int(np.argmin(trans))
-            if trans[k] < best_t:
-                best_t, best = trans[k], ("transition", k, None)
-            if mov.any():
-                pair = live[iu] & live[ju] & (mov[iu] | mov[ju])
-                if pair.any():
-                    pi, pj = iu[pair], ju[pair]
-                    tt = _first_entry_times(A[pj] - A[pi], B[pj] - B[pi], self.r[pj] - self.r[pi], np.full(len(pi), 2 * R))
-                    m = int(np.argmin(tt))
-                    if tt[m] < best_t:
-                        best_t, best = tt[m], ("ball_ball", int(pi[m]), int(pj[m]))
-                mi = np.nonzero(mov)[0]
-                # linear cushions: signed distance to the line reaches R on the ball's side, inside the segment
-                rel = self.r[mi, None, :] - tab.linear_p1[None, :, :]
-                s0 = np.einsum("bkj,kj->bk", rel, seg_n)
-                s1 = B[mi] @ seg_n.T
-                s2 = A[mi] @ seg_n.T
-                side = np.where(s0 >= 0, 1.0, -1.0)
-                cc = s0 - side * R
-                lt = _quadratic_first_times(s2, s1, cc, side)
-                if np.isfinite(lt).any():
-                    # keep contacts that land on the segment itself
-                    tt_ = np.where(np.isfinite(lt), lt, 0.0)
-                    pos = self.r[mi, None, :] + B[mi, None, :] * tt_[..., None] + A[mi, None, :] * (tt_**2)[..., None]
-                    along = np.einsum("bkj,kj->bk", pos - tab.linear_p1[None], seg_dir)
-                    lt = np.where((along >= 0) & (along <= seg_len[None]), lt, np.inf)
-                    b_, c_ = np.unravel_index(int(np.argmin(lt)), lt.shape)
-                    if lt[b_, c_] < best_t:
-                        best_t, best = lt[b_, c_], ("linear", int(mi[b_]), int(c_))
-                nb, nc, npk = len(mi), len(tab.circular_r), len(tab.pocket_r)
-                Ab = np.repeat(A[mi], nc + npk, axis=0)
-                Bb = np.repeat(B[mi], nc + npk, axis=0)
-                targets = np.vstack([tab.circular_xy, tab.pocket_xy])
-                Cb = np.repeat(self.r[mi], nc + npk, axis=0) - np.tile(targets, (nb, 1))
-                radii = np.tile(np.concatenate([tab.circular_r + R, tab.pocket_r]), nb)
-                tt = _first_entry_times(Ab, Bb, Cb, radii).reshape(nb, nc + npk)
-                b_, c_ = np.unravel_index(int(np.argmin(tt)), tt.shape)
-                if tt[b_, c_] < best_t:
-                    kind = "circular" if c_ < nc else "pocket"
-                    best_t, best = tt[b_, c_], (kind, int(mi[b_]), int(c_ if c_ < nc else c_ - nc))
-            if best is None or not np.isfinite(best_t):
-                break
-            self._advance(best_t)
-            now += best_t
-            self._resolve(best, now, result, seg_n)
+            if best_t == t_tr:
+                i = int(np.argmin(self._trans))
+                event, changed = ("transition", i, None), [i]
+            elif best_t == t_pair:
+                i, j = divmod(int(np.argmin(self._pair)), n)
+                event, changed = ("ball_ball", i, j), [i, j]
+            else:
+                i = int(np.argmin(self._rail))
+                kind, k = self._rail_what[i]
+                event, changed = (kind, i, k), [i]
+            self._advance(max(best_t - now, 0.0))
+            now = max(now, best_t)
+            self._resolve(event, now, result, geo.seg_n)
+            self._predict(changed, now, geo)
             if record:
                 result.times.append(now)
                 result.states.append((self.r.copy(), self.v.copy(), self.w.copy(), self.s.copy()))
@@ -542,6 +539,87 @@ class BallSystem:
                     self.s[i] = STATIONARY
         result.duration = now
         return result
+
+    def _predict(self, balls: list[int], now: float, geo: _Geometry) -> None:
+        """Solve again the next transition, ball-ball, cushion and pocket times of `balls` (absolute times)."""
+        R = self.phys.ball.R
+        A, B, trans = self._motion()
+        reach_speed = np.hypot(B[:, 0], B[:, 1])
+        reach_acc = np.hypot(A[:, 0], A[:, 1])
+        live = self.s != POCKETED
+        mov = (self.s == SLIDING) | (self.s == ROLLING)
+        n = len(self.ids)
+        for i in balls:
+            self._trans[i] = now + trans[i] if live[i] else np.inf
+            self._pair[i, :] = np.inf
+            self._pair[:, i] = np.inf
+            self._rail[i] = np.inf
+        qA, qB, qC, qR, qH, qWhat = [], [], [], [], [], []  # one batch of quartics for all of them
+        for i in balls:
+            if not live[i]:
+                continue
+            # pairs with every other live ball, one of the two moving, reachable before either transitions
+            cand = live & (mov | mov[i])
+            cand[i] = False
+            others = np.nonzero(cand)[0]
+            if len(others):
+                horizon = np.minimum(trans[i], trans[others])
+                horizon = np.where(np.isfinite(horizon), horizon, 60.0)
+                reach = (reach_speed[i] + reach_speed[others]) * horizon + (reach_acc[i] + reach_acc[others]) * horizon**2
+                d = self.r[others] - self.r[i]
+                near = np.hypot(d[:, 0], d[:, 1]) - 2 * R <= reach + 1e-9
+                if near.any():
+                    js = others[near]
+                    qA.append(A[js] - A[i])
+                    qB.append(B[js] - B[i])
+                    qC.append(d[near])
+                    qR.append(np.full(len(js), 2 * R))
+                    qH.append(horizon[near])
+                    qWhat += [("ball_ball", i, int(j)) for j in js]
+            if not mov[i]:
+                continue
+            horizon = trans[i] if np.isfinite(trans[i]) else 60.0
+            reach = reach_speed[i] * horizon + reach_acc[i] * horizon**2
+            rel = self.r[i] - geo.p1
+            s0 = np.einsum("kj,kj->k", rel, geo.seg_n)
+            near = np.abs(s0) - R <= reach + 1e-9
+            if near.any():
+                ks = np.nonzero(near)[0]
+                side = np.where(s0[ks] >= 0, 1.0, -1.0)
+                lt = _quadratic_first_times(geo.seg_n[ks] @ A[i], geo.seg_n[ks] @ B[i], s0[ks] - side * R, side)
+                ok = np.isfinite(lt) & (lt <= horizon + 1e-12)
+                if ok.any():
+                    tt = np.where(ok, lt, 0.0)
+                    pos = self.r[i] + np.outer(tt, B[i]) + np.outer(tt * tt, A[i])
+                    along = np.einsum("kj,kj->k", pos - geo.p1[ks], geo.seg_dir[ks])
+                    lt = np.where(ok & (along >= 0) & (along <= geo.seg_len[ks]), lt, np.inf)
+                    m = int(np.argmin(lt))
+                    if np.isfinite(lt[m]):
+                        self._rail[i] = now + lt[m]
+                        self._rail_what[i] = ("linear", int(ks[m]))
+            d = self.r[i] - geo.targets
+            near = np.hypot(d[:, 0], d[:, 1]) - geo.radii <= reach + 1e-9
+            if near.any():
+                ks = np.nonzero(near)[0]
+                qA.append(np.tile(A[i], (len(ks), 1)))
+                qB.append(np.tile(B[i], (len(ks), 1)))
+                qC.append(d[ks])
+                qR.append(geo.radii[ks])
+                qH.append(np.full(len(ks), horizon))
+                qWhat += [("circular", i, int(c)) if c < geo.nc else ("pocket", i, int(c) - geo.nc) for c in ks]
+        if not qWhat:
+            return
+        tt = _first_entry_times(np.vstack(qA), np.vstack(qB), np.vstack(qC), np.concatenate(qR))
+        ok = tt <= np.concatenate(qH) + 1e-12
+        for (kind, i, k), t, good in zip(qWhat, tt, ok):
+            if not good or not np.isfinite(t):
+                continue
+            if kind == "ball_ball":
+                a, b = (i, k) if i < k else (k, i)
+                self._pair[a, b] = min(self._pair[a, b], now + t)
+            elif now + t < self._rail[i]:
+                self._rail[i] = now + t
+                self._rail_what[i] = (kind, k)
 
     def _resolve(self, best, now: float, result: ShotResult, seg_n: np.ndarray) -> None:
         tab = self.phys.table

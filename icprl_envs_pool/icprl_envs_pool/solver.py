@@ -1,0 +1,47 @@
+"""The project's own solver for a pool game: seeded MOCK-style rollouts of untried options, the first one that
+pockets the 9 within 15 shots is the game's recorded solution (a list of option texts)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from icprl_envs_pool.codec import PoolCodec
+from icprl_envs_pool.physics import BallSystem, default_physics
+from icprl_envs_pool.rules import CUE, NINE, lowest_ball
+
+MAX_SHOTS = 15
+
+
+def play(balls: dict[str, tuple[float, float]], shots: list[str], codec: PoolCodec) -> tuple[bool, int]:
+    """Replay option texts from a rack under DeepPHY's protocol: (9 pocketed, shots used)."""
+    from icprl_envs_pool.env import aim_at, free_spot
+
+    phys = default_physics()
+    system = BallSystem(phys, dict(balls))
+    for k, text in enumerate(shots, start=1):
+        on_table = system.positions()
+        if CUE not in on_table:
+            i = system.index(CUE)
+            system.r[i] = free_spot(phys, on_table, phys.respot_xy)
+            system.s[i] = 0
+            on_table = system.positions()
+        shot = codec.parse(text)
+        target = lowest_ball(on_table)
+        system.strike(shot.V0, aim_at(on_table[CUE], on_table[target]), shot.a, shot.b)
+        result = system.simulate()
+        if NINE in {b for b, _, _ in result.pocketed}:
+            return True, k
+    return False, len(shots)
+
+
+def solve(balls: dict[str, tuple[float, float]], seed: int, codec: PoolCodec, rollouts: int = 40) -> list[str] | None:
+    """Up to `rollouts` seeded random games of distinct options; the shots of the first that wins, else None."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    options = codec.actions()
+    for _ in range(rollouts):
+        order = rng.permutation(len(options))[:MAX_SHOTS]
+        texts = [codec.format(options[i]) for i in order]
+        won, used = play(balls, texts, codec)
+        if won:
+            return texts[:used]
+    return None
