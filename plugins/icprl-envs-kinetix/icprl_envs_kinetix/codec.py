@@ -192,6 +192,11 @@ class KinetixCodec:
         return json.dumps({"motors": vector[:MOTOR_SLOTS], "thrusters": vector[MOTOR_SLOTS:]})
 
 
+def codec_for_level(level) -> KinetixCodec:
+    """The codec of a `Level`: its active motor and thruster bindings, and DeepPHY's counts for MOCK."""
+    return KinetixCodec(level.motor_bindings(), level.thruster_bindings(), level.deepphy_counts())
+
+
 def _check_entry(entry: Any, choices: int, label: str) -> None:
     if isinstance(entry, bool) or not isinstance(entry, int) or not 0 <= entry < choices:
         allowed = ", ".join(str(v) for v in range(choices))

@@ -9,7 +9,7 @@ import numpy as np
 from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
 from icprl_core.models import BenchmarkProtocol
 
-from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec
+from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec, codec_for_level
 from icprl_envs_kinetix.level import Level
 from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NONE, EVENT_RED, MOTOR_VALUES, KinetixWorld
 from icprl_envs_kinetix.prompts import fill, prompt_pieces
@@ -73,7 +73,7 @@ class KinetixEnv(PhysicsEnv):
         level = self.levels.level(task_id)
         self.world = KinetixWorld(level)
         self.renderer = SceneRenderer(self.world, self.image_shape)
-        self.codec = KinetixCodec(level.motor_bindings(), level.thruster_bindings(), level.deepphy_counts())
+        self.codec = codec_for_level(level)
         self.env_step = 0
 
     def _apply(self, action: KinetixAction) -> StepOutcome:
