@@ -28,34 +28,36 @@ def main() -> None:
     args = parser.parse_args()
     with open(args.reference) as f:
         reference = json.load(f)
-    totals: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])  # plans, outcome ok, solved, step ok, frames ok
+    # per key: plans, outcome agrees, solved by the original, solved on the original's step, click frames equal
+    totals: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])
     print(f"pymunk {pymunk.version}; reference {reference['source']['physics']}, split {reference['split']}")
     print(f"{'game':26s} {'plans':>5s} {'outcome':>8s} {'solved-step':>11s} {'click-frames':>12s}")
     for game in reference["games"]:
         params = GameParams.model_validate(game["params"])
-        row = [0, 0, 0, 0, 0]
         for fps_text, run in game["runs"].items():
             fps = int(fps_text)
-            plans = [({"actions": [], **run["no_action"]}, True)] + [(s, False) for s in run["solving"] + run["failing"]]
-            for seq, _ in plans:
-                clicks = [Click.model_validate(a) for a in seq["actions"]]
-                ours = run_plan(params, clicks, fps)
-                row[0] += 1
-                row[1] += ours.solved == seq["solved"]
-                if seq["solved"]:
-                    row[2] += 1
-                    row[3] += ours.solved and ours.steps == seq["solved_step"]
-                row[4] += ours.click_steps == seq.get("click_steps", [])
-        for k in ("all", game["name"]):
-            totals[k] = [a + b for a, b in zip(totals[k], row)]
-        print(f"{game['name']:26s} {row[0]:5d} {row[1]:>4d}/{row[0]:<3d} {row[3]:>6d}/{row[2]:<4d} {row[4]:>7d}/{row[0]:<4d}")
-    n, ok, solved, step_ok, frames_ok = totals["all"]
-    print(
-        f"overall: outcome agrees on {ok}/{n} plans ({100 * ok / n:.2f} %, baseline: the original, 100 %; target >= 99 %); "
-        f"solved plans on the original's step {step_ok}/{solved}; click frames equal {frames_ok}/{n} "
-        "(plans include each game's empty plan at both frame rates)"
-    )
-
+            for kind, seq in [("empty plans", {"actions": [], **run["no_action"]})] + [
+                (f"dev plans at {fps} fps", s) for s in run["solving"] + run["failing"]
+            ]:
+                ours = run_plan(params, [Click.model_validate(a) for a in seq["actions"]], fps)
+                row = [
+                    1,
+                    ours.solved == seq["solved"],
+                    seq["solved"],
+                    seq["solved"] and ours.solved and ours.steps == seq["solved_step"],
+                    ours.click_steps == seq.get("click_steps", []),
+                ]
+                for key in (game["name"], kind, "all"):
+                    totals[key] = [t + int(r) for t, r in zip(totals[key], row)]
+        n, ok, solved, step_ok, frames_ok = totals[game["name"]]
+        print(f"{game['name']:26s} {n:5d} {ok:>4d}/{n:<3d} {step_ok:>6d}/{solved:<4d} {frames_ok:>7d}/{n:<4d}")
+    for key in ("dev plans at 60 fps", "dev plans at 10 fps", "empty plans", "all"):
+        n, ok, solved, step_ok, frames_ok = totals[key]
+        print(
+            f"{key:20s}: outcome agrees {ok}/{n} ({100 * ok / n:.2f} %), solved plans on the original's step "
+            f"{step_ok}/{solved}, click frames equal {frames_ok}/{n}"
+        )
+    print("baseline: the original simulator itself (100 % by definition); the issue asks for >= 99 % outcome agreement")
 
 if __name__ == "__main__":
     main()

@@ -111,7 +111,7 @@ class IPhyreEnv(PhysicsEnv):
             what = "eliminated" if removed else "clicked, but nothing was removed"
             events.append(f"At {step / self.fps:.1f} s gray block {click.index} was {what}.")
         for click in plan.clicks[len(rollout.eliminated) :]:
-            events.append(f"The click on gray block {click.index} at {click.time:.2f} s never ran (the episode was over).")
+            events.append(f"The click on gray block {click.index} at {click.time:.2f} s never ran (the game was over).")
         for k, step in enumerate(rollout.ball_out_steps):
             if step is not None:
                 events.append(f"Red ball {k} fell out of the bottom at {step / self.fps:.1f} s.")
@@ -119,7 +119,8 @@ class IPhyreEnv(PhysicsEnv):
         if rollout.solved:
             events.append(f"Solved at {rollout.solved_time:.1f} s: every red ball is out.")
         else:
-            events.append(f"Time is up at {MAX_TIME:g} s: {n - rollout.balls_out} of {n} red balls are still in the scene.")
+            left = n - rollout.balls_out
+            events.append(f"Time is up at {MAX_TIME:g} s: {left} of {n} red balls are still in the scene.")
         return events
 
     def _progress(self) -> float:

@@ -49,7 +49,8 @@ class GameParams(BaseModel):
     def _consistent(self) -> GameParams:
         n = len(self.block) + len(self.ball)
         if len(self.eli) != n or len(self.dynamic) != n:
-            raise ValueError(f"eli and dynamic need one flag per block then per ball ({n}), got {len(self.eli)} and {len(self.dynamic)}")
+            got = f"{len(self.eli)} and {len(self.dynamic)}"
+            raise ValueError(f"eli and dynamic need one flag per block then per ball ({n}), got {got}")
         for (a, b) in self.block:
             _finite([*a, *b], "block end points")
             if a == b:
