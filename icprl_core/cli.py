@@ -244,6 +244,60 @@ def report(dirs, out) -> None:
     click.echo(f"wrote {table} and {plot}")
 
 
+@cli.command()
+@click.option("--env", "envs", multiple=True, required=True, help="Environment (repeatable).")
+@click.option("--split", default="train", show_default=True)
+@click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split per env.")
+@click.option("--cap", type=click.IntRange(min=1), default=16, show_default=True, help="Most solving actions per task.")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--annotator", default="template", show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
+@click.option("--out", type=click.Path(path_type=Path), required=True)
+@click.option("--resume", is_flag=True, help="Continue the dataset in --out, skipping finished tasks.")
+def curate(envs, split, tasks, cap, seed, annotator, workers, env_opts, out, resume) -> None:
+    """Curate a balanced world-model dataset (solving and diverse failing actions, keyframes, annotations)."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from icprl_core.curate import CurateConfig, curate as run_curate
+
+    config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, seed=seed, annotator=annotator,
+                          env_options=env_options(env_opts, list(envs)))
+    with Progress(console=Console(stderr=True)) as progress:
+        bar = progress.add_task("curating", total=None)
+
+        def update(env_name, task_id, done, total):
+            progress.update(bar, completed=done, total=total, description=f"{env_name} {task_id}")
+
+        try:
+            counts = run_curate(config, out, workers=workers, resume=resume, on_task=update)
+        except (RegistryError, ValueError, KeyError) as exc:
+            raise click.ClickException(str(exc)) from None
+    click.echo(f"{counts['tasks']} tasks: {counts['positives']} solving and {counts['negatives']} failing examples in {out}/")
+
+
+@cli.command("train-wm")
+@click.option("--backend", default="torch", show_default=True, help="A world model whose plugin ships a trainer.")
+@click.option("--data", type=click.Path(path_type=Path, exists=True, file_okay=False), required=True)
+@click.option("--out", type=click.Path(path_type=Path), required=True)
+@click.option("--option", "options", multiple=True, help="KEY=VALUE for the trainer (epochs, lr, seed, ...).")
+def train_wm(backend, data, out, options) -> None:
+    """Train a world model on a curated dataset; saves safetensors weights and a model card."""
+    component = registry().get("world_models", backend)
+    trainer = component.meta.get("trainer")
+    if trainer is None:
+        with_trainer = [n for n in registry().names("world_models") if registry().get("world_models", n).meta.get("trainer")]
+        raise click.ClickException(
+            f"world model {backend!r} has no trainer; choose from: {', '.join(with_trainer) or 'none installed'}"
+        )
+    try:
+        figures = trainer(data=data, out=out, **parse_assignments(options, "--option"))
+    except (ValueError, FileNotFoundError) as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(json.dumps(figures, indent=2))
+
+
 def main() -> None:
     try:
         cli()

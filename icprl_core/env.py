@@ -93,6 +93,10 @@ class PhysicsEnv(gymnasium.Env):
         """The task ids of a split, in the split's fixed order."""
         raise NotImplementedError
 
+    def solutions(self, task_id: str) -> list[str]:
+        """Recorded solving action texts of a task (from the env's own solver), for data curation and checks."""
+        return []
+
     def _load(self, task_id: str) -> None:
         """Build the world of a task in its initial state. Raise KeyError for an unknown id."""
         raise NotImplementedError

@@ -1,0 +1,103 @@
+"""Prompts for model backends, built from an env's templates (DeepPHY's VLA and WM formats) and the episode so far.
+
+Every backend (transformers, OpenAI-compatible, ...) turns a `Prompt` into its own message format, so the wording and
+the choice of images live in one place. Templates use `string.Template` placeholders: `$state`, `$history`,
+`$attempt`, `$max_attempts` (VLA) and `$action` (WM), plus `$system`, `$task`, `$action_format`.
+"""
+
+from __future__ import annotations
+
+import string
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from icprl_core.models import DecisionRequest, HistoryEntry, StepRecord, WorldModelQuery
+
+
+class PromptImage(BaseModel):
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    label: str
+    pixels: np.ndarray
+    keep: bool = False  # the current observation is never dropped
+
+
+class Prompt(BaseModel):
+    """A system text, a user text and its images, current observation first, then history images, oldest first."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    system: str
+    text: str
+    images: list[PromptImage] = Field(default_factory=list)
+
+    def within(self, max_images: int) -> Prompt:
+        """The prompt with at most `max_images` images: the oldest history images go first, never the observation."""
+        droppable = [i for i, image in enumerate(self.images) if not image.keep]
+        excess = max(0, len(self.images) - max_images)
+        drop = set(droppable[:excess])
+        return self.model_copy(update={"images": [im for i, im in enumerate(self.images) if i not in drop]})
+
+    def image_legend(self) -> str:
+        return "\n".join(f"Image {i + 1}: {image.label}." for i, image in enumerate(self.images))
+
+
+def history_text(history: list[HistoryEntry]) -> str:
+    if not history:
+        return "None yet."
+    return "\n".join(f"Attempt {h.attempt}: {h.action_text} -> {h.outcome}" for h in history)
+
+
+def steps_text(steps: list[StepRecord]) -> str:
+    return "\n".join(
+        f"Step {i + 1} of this attempt: {s.action_text} -> {'valid' if s.valid else 'invalid: ' + str(s.error)}"
+        for i, s in enumerate(steps)
+    )
+
+
+def _observation_images(request: DecisionRequest) -> list[PromptImage]:
+    obs = request.observation
+    return [
+        PromptImage(label="the current scene", pixels=obs.image, keep=True),
+        PromptImage(label="the current scene, annotated", pixels=obs.annotated, keep=True),
+    ]
+
+
+def vla_prompt(request: DecisionRequest) -> Prompt:
+    """The policy prompt: current observation, the history of failed attempts with their keyframes, the format."""
+    pieces = request.protocol.prompts
+    history = history_text(request.history)
+    if request.steps:
+        history += "\n" + steps_text(request.steps)
+    images = _observation_images(request)
+    for entry in request.history:
+        for k, frame in enumerate(entry.keyframes):
+            images.append(PromptImage(label=f"attempt {entry.attempt}, frame {k + 1} after the action", pixels=frame))
+    text = string.Template(pieces.vla_template).safe_substitute(
+        system=pieces.system,
+        task=pieces.task,
+        action_format=pieces.action_format,
+        state=request.observation.text,
+        history=history,
+        attempt=request.attempt,
+        max_attempts=request.protocol.max_attempts,
+    )
+    return Prompt(system=pieces.system, text=text, images=images)
+
+
+def wm_prompt(query: WorldModelQuery) -> Prompt:
+    """The world-model prompt: the observation and one candidate action; the reply is JSON with p_succ."""
+    request = query.request
+    pieces = request.protocol.prompts
+    text = string.Template(pieces.wm_template).safe_substitute(
+        system=pieces.system,
+        task=pieces.task,
+        action_format=pieces.action_format,
+        state=request.observation.text,
+        history=history_text(request.history),
+        attempt=request.attempt,
+        max_attempts=request.protocol.max_attempts,
+        action=query.action_text,
+    )
+    return Prompt(system=pieces.system, text=text, images=_observation_images(request))

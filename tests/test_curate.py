@@ -1,0 +1,45 @@
+"""`icprl curate`: balanced solving/failing examples with keyframes and annotations, resumable; `train-wm` errors."""
+
+import json
+
+from icprl_testenv.env import TossCodec
+from venvs import PluginVenv
+
+
+def test_curate_builds_a_balanced_diverse_dataset_and_resumes(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "data"
+    args = ["curate", "--env", "toss", "--split", "all", "--cap", "2", "--out", str(out)]
+    result = plugin_venv.icprl(*args, check=True)
+    examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["format"] == "icprl-wm-v1" and manifest["cap"] == 2
+    codec = TossCodec()
+    by_task = {}
+    for e in examples:
+        by_task.setdefault(e["task_id"], []).append(e)
+        assert len(e["frames"]) == 5 and all((out / f).exists() for f in e["frames"])
+        assert (out / e["initial"]).exists() and (out / e["annotated"]).exists()
+        assert e["annotation"].endswith("Label: Success" if e["label"] else "Label: Fail")
+    for task, items in by_task.items():
+        positives = [e for e in items if e["label"]]
+        negatives = [e for e in items if not e["label"]]
+        assert 1 <= len(positives) <= 2 and len(negatives) == len(positives)
+        for n in negatives:  # every failure keeps distance >= epsilon from every other chosen action
+            others = [codec.parse(e["action_text"]) for e in items if e is not n]
+            assert all(codec.distance(codec.parse(n["action_text"]), o) >= codec.epsilon for o in others)
+    assert f"{len(by_task)} tasks" in result.stdout
+    again = plugin_venv.icprl(*args)
+    assert again.returncode != 0 and "--resume" in again.stderr
+    # a kill after some tasks: drop the last task's done marker and tear the examples file
+    done = (out / "done.jsonl").read_text().splitlines()
+    (out / "done.jsonl").write_text("\n".join(done[:-1]) + "\n")
+    with open(out / "examples.jsonl", "a") as handle:
+        handle.write('{"torn": ')
+    plugin_venv.icprl(*args, "--resume", check=True)
+    resumed = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    assert sorted(e["id"] for e in resumed) == sorted(e["id"] for e in examples)
+
+
+def test_train_wm_names_the_backends_that_can_train(plugin_venv: PluginVenv, tmp_path):
+    result = plugin_venv.icprl("train-wm", "--backend", "oracle", "--data", str(tmp_path), "--out", str(tmp_path / "m"))
+    assert result.returncode != 0 and "has no trainer" in result.stderr
