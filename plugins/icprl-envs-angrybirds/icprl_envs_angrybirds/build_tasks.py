@@ -1,6 +1,6 @@
 """Build the project's 34 levels (two sets, 21 + 13, as DeepPHY) into `data/levels.json.gz`. Deterministic and seeded:
 
-    python -m icprl_envs_angrybirds.build_tasks [--candidates 160] [--cache build/angrybirds_candidates.jsonl]
+    python -m icprl_envs_angrybirds.build_tasks [--candidates 60] [--cache build/angrybirds_candidates.jsonl]
 
 1. Candidate levels are drawn from seeds: one to three structures (pigs in the open, on platforms, in huts, on
    towers, behind walls, next to TNT) of wood, ice or stone, and a bird queue (set 1: red, yellow, blue; set 2: all
@@ -39,6 +39,7 @@ GAP = -0.002  # objects overlap their support by less than the collision slop: i
 FIELD = (0.0, 7.6)  # x range of structure centres
 MIN_SEPARATION = 1.9
 SEED_BASE = {"1": 10_000, "2": 20_000}
+SOLVER_CALLS = 2
 
 
 class Scene:
@@ -174,14 +175,17 @@ def ladder(n: int) -> list[float]:
 
 
 def pick(results: list[dict], n: int) -> list[dict]:
-    """Greedy: for each rung, the closest unused candidate (the solver is tried on MOCK-unsolved ones when chosen)."""
+    """Greedy: for each rung, the closest unused candidate. The solver is tried on MOCK-unsolved ones when chosen, at
+    most SOLVER_CALLS times per set (a failed search costs a minute); after that only solved candidates qualify."""
     pool = sorted((r for r in results if not r["noop"]), key=lambda r: r["seed"])
     chosen: list[dict] = []
+    calls = 0
     for target in ladder(n):
         for r in sorted(pool, key=lambda r: (abs(r["mock"] - target), r["seed"])):
-            if r in chosen:
+            if r in chosen or (r["solution"] is None and calls >= SOLVER_CALLS):
                 continue
             if r["solution"] is None:
+                calls += 1
                 found = solve(candidate(r["set"], r["seed"]))
                 if found is None:
                     pool.remove(r)
@@ -217,7 +221,7 @@ def build(candidates: int, cache: Path, out: Path) -> dict:
                     sink.flush()
     levels, solutions, estimate, ids_by_set = {}, {}, {}, {}
     for set_name, n in SETS.items():
-        results = [r for (s, _), r in sorted(done.items()) if s == set_name]
+        results = [done[(set_name, SEED_BASE[set_name] + i)] for i in range(candidates)]
         ids_by_set[set_name] = []
         for number, r in enumerate(pick(results, n), start=1):
             level_id = f"{set_name}-{number:02d}"
@@ -237,7 +241,7 @@ def build(candidates: int, cache: Path, out: Path) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--candidates", type=int, default=160, help="candidate seeds per set")
+    parser.add_argument("--candidates", type=int, default=60, help="candidate seeds per set")
     parser.add_argument("--cache", type=Path, default=Path("build/angrybirds_candidates.jsonl"))
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / TASKS_FILE)
     args = parser.parse_args()

@@ -52,7 +52,9 @@ class AngryBirdsEnv(PhysicsEnv):
             loaded = [load_science_birds_file(path) for path in files]
             self._levels = {level.id: level for level in loaded}
             self._splits = {"test": [level.id for level in loaded]}
-        self.life_quirk = bool(life_quirk)
+        if not isinstance(life_quirk, bool):
+            raise ValueError(f"life_quirk must be true or false, not {life_quirk!r}")
+        self.life_quirk = life_quirk
         self.world: World | None = None
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
 

@@ -12,6 +12,7 @@ from icprl_envs_angrybirds.physics import Pose, Thing, World
 
 IMAGE_SHAPE = (352, 560)  # (h, w): a 17.5-unit-wide level at 32 px per unit
 BELOW_GROUND = 1.0  # units of ground shown under the surface
+MARGIN_BEHIND, MARGIN_AHEAD, MIN_VIEW = 2.5, 1.5, 12.0  # units
 SKY = (170, 210, 240)
 GROUND = (120, 160, 70)
 EARTH = (120, 90, 60)
@@ -31,12 +32,17 @@ _FONT = ImageFont.load_default()
 
 
 class View:
-    """World units → pixels for a level: its full width, the ground near the bottom edge."""
+    """World units → pixels for a level: from behind the slingshot to past the farthest object (inside the level's
+    width, at least MIN_VIEW units), the ground near the bottom edge. Fixed per level, so every frame aligns."""
 
     def __init__(self, world: World) -> None:
         h, w = IMAGE_SHAPE
-        self.scale = w / (2 * world.half_width)
-        self.left = -world.half_width
+        sling_x = world.level.slingshot[0]
+        far = max((o.x for o in world.level.objects), default=sling_x + MIN_VIEW)
+        self.left = max(-world.half_width, sling_x - MARGIN_BEHIND)
+        right = min(world.half_width, max(far + MARGIN_AHEAD, self.left + MIN_VIEW))
+        self.scale = w / (right - self.left)
+        self.right = right
         self.bottom = world.catalog.ground_top - BELOW_GROUND
         self.height = h
 
@@ -105,8 +111,10 @@ def annotate_world(world: World, raw: np.ndarray) -> np.ndarray:
     view = View(world)
     h, w = IMAGE_SHAPE
     _, ground_y = view(0, world.catalog.ground_top)
-    step = 1 if world.half_width <= 10 else 2
-    for x in range(math.ceil(-world.half_width), math.floor(world.half_width) + 1, step):
+    step = 1 if view.scale >= 24 else 2
+    for x in range(math.ceil(view.left), math.floor(view.right) + 1):
+        if x % step:
+            continue
         px, _ = view(x, 0)
         draw.line([(px, ground_y + 3), (px, ground_y + 8)], fill=LABEL_BOX)
         if x % (2 * step) == 0:

@@ -15,7 +15,7 @@ from icprl_envs_angrybirds.levels import Level
 from icprl_envs_angrybirds.physics import World
 
 GRID_ANGLES = tuple(range(0, 91, 5))
-GRID_POWERS = tuple(round(0.3 + 0.05 * i, 2) for i in range(15))
+GRID_POWERS = tuple(round(0.4 + 0.05 * i, 2) for i in range(13))
 
 
 def play(level: Level, shots: Iterable[Shot], life_quirk: bool = False) -> World:

@@ -1,0 +1,46 @@
+"""Shots simulated per second on one core, without rendering, over the 34 packaged levels (MOCK shots, seeded).
+
+Baseline: the real game plays in real time (DeepPHY drives Angry Birds by screen clicks), i.e. one shot takes as many
+wall-clock seconds as it takes simulated seconds to settle; the script prints that rate next to ours. Run:
+    python benchmarks/angrybirds_speed.py [--episodes 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from icprl_envs_angrybirds.codec import AngryBirdsCodec
+from icprl_envs_angrybirds.levels import packaged_tasks
+from icprl_envs_angrybirds.physics import World
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--episodes", type=int, default=3, help="MOCK episodes per level")
+    args = parser.parse_args()
+    tasks, codec = packaged_tasks(), AngryBirdsCodec()
+    rng = np.random.default_rng(0)
+    shots = steps = 0
+    cpu = 0.0
+    for task_id in tasks.splits["test"]:
+        for _ in range(args.episodes):
+            world = World(tasks.levels[task_id])
+            while world.birds_left and not world.solved:
+                shot = codec.parse(codec.mock(rng, []))
+                start = time.process_time()
+                report = world.shoot(shot.angle, shot.power)
+                cpu += time.process_time() - start
+                shots, steps = shots + 1, steps + report.steps
+    sim_seconds = steps * 0.02
+    print(f"{shots} shots, {steps} physics steps of 0.02 s, {cpu:.2f} CPU s on one core")
+    print(f"shots simulated per second (no rendering): {shots / cpu:.1f}")
+    print(f"physics steps per second: {steps / cpu:.0f}")
+    print(f"baseline, the game in real time: {shots / sim_seconds:.3f} shots/s "
+          f"({sim_seconds / shots:.2f} simulated s per shot until at rest); speed-up {sim_seconds / cpu:.0f}x")
+
+
+if __name__ == "__main__":
+    main()

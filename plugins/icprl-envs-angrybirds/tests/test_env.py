@@ -1,0 +1,110 @@
+"""The gymnasium env: DeepPHY's protocol, observations, keyframes, snapshots, the packaged levels and their solutions."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import icprl_core
+from icprl_envs_angrybirds import GYM_ID
+from icprl_envs_angrybirds.env import AngryBirdsEnv
+from icprl_envs_angrybirds.levels import packaged_tasks
+from icprl_envs_angrybirds.render import IMAGE_SHAPE
+
+
+@pytest.fixture(scope="module")
+def env():
+    return AngryBirdsEnv(record_keyframes=False)
+
+
+def test_check_env_passes():
+    check_env(gymnasium.make(GYM_ID).unwrapped)
+
+
+def test_registered_names():
+    assert isinstance(icprl_core.make("angrybirds"), AngryBirdsEnv)
+    assert isinstance(gymnasium.make(GYM_ID, render_mode="rgb_array").unwrapped, AngryBirdsEnv)
+
+
+def test_task_set_has_34_levels_in_two_sets(env):
+    test = env.task_ids("test")
+    assert len(test) == len(set(test)) == 34
+    assert len(env.task_ids("set1")) == 21 and len(env.task_ids("set2")) == 13
+    assert test[:4] == ["1-01", "2-01", "1-02", "2-02"]
+    with pytest.raises(ValueError, match="splits"):
+        env.task_ids("train")
+    with pytest.raises(KeyError):
+        env.reset(options={"task_id": "9-99"})
+
+
+def test_protocol_follows_the_level(env):
+    tasks = packaged_tasks()
+    assert AngryBirdsEnv.protocol.max_steps_per_attempt == max(len(lv.birds) for lv in tasks.levels.values())
+    assert env.protocol.max_attempts == 1 and env.protocol.horizon == "multi_step"
+    assert env.protocol.default_strategy == "perturbation"
+    for task_id in ("1-01", "2-13"):
+        env.reset(options={"task_id": task_id})
+        assert env.protocol.max_steps_per_attempt == len(tasks.levels[task_id].birds)
+
+
+def test_every_level_is_solved_by_its_recorded_solution_and_not_by_doing_nothing(env):
+    tasks = packaged_tasks()
+    for task_id in env.task_ids("test"):
+        level = tasks.levels[task_id]
+        solution = tasks.solutions[task_id]
+        assert 1 <= len(solution) <= len(level.birds)
+        env.reset(options={"task_id": task_id})
+        for shot in solution:
+            _, reward, terminated, truncated, info = env.step(shot)  # the JSON form
+            assert info["valid"]
+        assert reward == 1.0 and terminated and info["solved"] and info["progress"] == 1.0, task_id
+        env.reset(options={"task_id": task_id})
+        for _ in level.birds:
+            _, reward, terminated, truncated, info = env.step("pass")
+        assert not info["solved"] and reward == 0.0 and (terminated or truncated), task_id
+
+
+def test_invalid_action_uses_the_bird_and_says_why():
+    env = AngryBirdsEnv(record_keyframes=False)
+    task_id = next(t for t in env.task_ids() if len(packaged_tasks().levels[t].birds) >= 2)
+    env.reset(options={"task_id": task_id})
+    birds = len(env.world.birds_left)
+    _, reward, terminated, truncated, info = env.step("[shoot(angle=120, power=0.5)]")
+    assert not info["valid"] and "angle must be between 0 and 90" in info["error"]
+    assert len(env.world.birds_left) == birds - 1 and not (terminated or truncated)
+
+
+def test_observation_text_and_keyframes():
+    env = AngryBirdsEnv()
+    obs, info = env.reset(options={"task_id": "1-05"})
+    assert obs["image"].shape == obs["annotated"].shape == (*IMAGE_SHAPE, 3)
+    assert not np.array_equal(obs["image"], obs["annotated"])
+    assert "Bird on the slingshot" in obs["text"] and "Pigs left" in obs["text"]
+    _, _, _, _, info = env.step({"angle": 30, "power": 0.8})
+    assert info["valid"] and len(info["keyframes"]) == 5
+    assert all(frame.shape == (*IMAGE_SHAPE, 3) for frame in info["keyframes"])
+    assert info["events"][-1].endswith("birds left.")
+
+
+def test_snapshot_restore_is_exact():
+    env = AngryBirdsEnv(record_keyframes=False)
+    task_id = next(t for t in env.task_ids() if len(packaged_tasks().levels[t].birds) >= 3)
+    env.reset(options={"task_id": task_id})
+    env.step("[shoot(angle=35, power=0.85)]")
+    snap, pose, text = env.snapshot(), env.world.pose(), env.observation.text
+    env.step("[shoot(angle=60, power=0.7)]")
+    env.restore(snap)
+    assert env.world.pose() == pose and env.observation.text == text
+
+
+def test_plays_science_birds_level_files(reference_levels):
+    env = AngryBirdsEnv(level_files=reference_levels, record_keyframes=False)
+    assert env.task_ids() == [p.stem for p in reference_levels]
+    env.reset(options={"task_id": "level-2"})
+    assert env.protocol.max_steps_per_attempt == 4
+    steps = 0
+    done = False
+    while not done:
+        _, _, terminated, truncated, info = env.step("[shoot(angle=50, power=1.0)]")
+        done, steps = terminated or truncated, steps + 1
+    assert steps <= 4 and 0.0 <= info["progress"] <= 1.0
