@@ -27,7 +27,7 @@ def test_curate_builds_a_balanced_diverse_dataset_and_resumes(plugin_venv: Plugi
         for n in negatives:  # every failure keeps distance >= epsilon from every other chosen action
             others = [codec.parse(e["action_text"]) for e in items if e is not n]
             assert all(codec.distance(codec.parse(n["action_text"]), o) >= codec.epsilon for o in others)
-    assert f"{len(by_task)} tasks" in result.stdout
+    assert result.stdout.startswith("12 tasks: ")  # 12 tasks tried; those with no solving action give no examples
     again = plugin_venv.icprl(*args)
     assert again.returncode != 0 and "--resume" in again.stderr
     # a kill after some tasks: drop the last task's done marker and tear the examples file
