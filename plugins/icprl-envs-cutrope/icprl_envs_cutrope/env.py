@@ -16,12 +16,10 @@ from icprl_core.models import BenchmarkProtocol
 from icprl_envs_cutrope.codec import CutRopeAction, CutRopeCodec, SceneView
 from icprl_envs_cutrope.levels import HEIGHT, WIDTH, Level
 from icprl_envs_cutrope.physics import FPS, CutRopeWorld
-from icprl_envs_cutrope.play import WINDOW, scene_view, step_world, window_of
+from icprl_envs_cutrope.play import MAX_STEPS, WINDOW, scene_view, step_world, window_of
 from icprl_envs_cutrope.prompts import prompt_pieces
 from icprl_envs_cutrope.render import annotate_world, render_world
 from icprl_envs_cutrope.tasks import SPLITS, read_task_set, round_robin
-
-MAX_STEPS = 10
 
 
 class CutRopeEnv(PhysicsEnv):

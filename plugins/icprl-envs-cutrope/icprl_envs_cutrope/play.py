@@ -7,6 +7,7 @@ from collections.abc import Callable
 from icprl_envs_cutrope.codec import CutRopeAction, SceneView
 from icprl_envs_cutrope.physics import CutRopeWorld
 
+MAX_STEPS = 10  # actions in the one attempt (DeepPHY)
 WINDOW = 1.0  # seconds the world runs on after an action other than sleep (DeepPHY's fixed observation window)
 
 

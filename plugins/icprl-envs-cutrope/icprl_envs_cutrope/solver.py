@@ -12,9 +12,8 @@ from dataclasses import dataclass
 from icprl_envs_cutrope.codec import CutRopeAction, CutRopeCodec
 from icprl_envs_cutrope.levels import Level
 from icprl_envs_cutrope.physics import CutRopeWorld
-from icprl_envs_cutrope.play import scene_view, step_world
+from icprl_envs_cutrope.play import MAX_STEPS, scene_view, step_world
 
-MAX_STEPS = 10
 BEAM = 6
 STATE_CELL = 6.0  # px: sequences that leave the candy in the same cell with the same objects used are one state
 
