@@ -34,7 +34,6 @@ def flight() -> None:
     world = World(level)
     angle, power = 40.0, 0.9
     (x0, y0), (vx, vy) = world.launch_velocity("BirdRed", angle, power)
-    world.shoot(angle, power)  # warm path, then replay by hand for the trajectory
     world = World(level)
     world.birds_left.pop(0)
     bird = world._spawn_bird("BirdRed", (x0, y0), (vx, vy))
@@ -52,7 +51,9 @@ def flight() -> None:
         bx, by = bird.body.position
         euler_err = max(euler_err, math.hypot(bx - x, by - y))
         parabola_err = max(parabola_err, math.hypot(bx - px, by - py))
-    print(f"launch speed at power {power}: {math.hypot(vx, vy):.4f} units/s (law: 10 x power = {10 * power:.4f})")
+    law_vx = 10 * power * math.cos(math.radians(angle))
+    print(f"horizontal speed in flight at power {power}, {angle:g} deg: {bird.body.velocity.x:.6f} units/s "
+          f"(launch law 10 x power x cos = {law_vx:.6f})")
     print(f"red bird flight, 1.2 s: max deviation from semi-implicit Euler law {euler_err:.2e} units, "
           f"from the continuous parabola {parabola_err:.4f} units (the integrator's O(dt) drift)")
 

@@ -13,6 +13,7 @@ from icprl_envs_angrybirds.physics import Pose, Thing, World
 IMAGE_SHAPE = (352, 560)  # (h, w): a 17.5-unit-wide level at 32 px per unit
 BELOW_GROUND = 1.0  # units of ground shown under the surface
 MARGIN_BEHIND, MARGIN_AHEAD, MIN_VIEW = 2.5, 1.5, 12.0  # units
+LABEL_LIFT = 0.25  # units above a pig or TNT
 SKY = (170, 210, 240)
 GROUND = (120, 160, 70)
 EARTH = (120, 90, 60)
@@ -122,6 +123,9 @@ def annotate_world(world: World, raw: np.ndarray) -> np.ndarray:
     sx, sy = world.level.slingshot
     _label(draw, "Slingshot", view(sx, sy + 1.6))
     for thing in world.things.values():
-        if thing.alive and thing.kind in ("pig", "block", "tnt"):
+        if thing.alive and thing.kind == "block":
             _label(draw, thing.label, view(thing.body.position.x, thing.body.position.y))
+    for thing in world.things.values():  # pigs and TNT labelled just above, so that the small ones stay visible
+        if thing.alive and thing.kind in ("pig", "tnt"):
+            _label(draw, thing.label, view(thing.body.position.x, thing.shape.bb.top + LABEL_LIFT))
     return np.asarray(image, dtype=np.uint8).copy()

@@ -67,6 +67,9 @@ HOSTILE = [
     "[shoot(angle=9" + "9" * 5000 + ", power=1)]",
     "[shoot(angle=10**10**10, power=1)]",
     "[" + "(" * 100_000 + ")" * 100_000 + "]",
+    "[" + "(" * 4000 + ")" * 4000 + "]",  # under the length limit: the nesting guard stops it before ast
+    "[shoot(angle=" + "(" * 12 + "1" + ")" * 12 + ", power=1)]",
+    '{"angle": ' + "[" * 4000 + "]" * 4000 + ', "power": 1}',
     "[shoot(angle=" + "-" * 50_000 + "1, power=1)]",
     "A" * 1_000_000,
     "[shoot(angle=45, power=0.5)]" + " " * 1_000_000,

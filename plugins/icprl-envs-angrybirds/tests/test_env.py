@@ -1,4 +1,4 @@
-"""The gymnasium env: DeepPHY's protocol, observations, keyframes, snapshots, the packaged levels and their solutions."""
+"""The gymnasium env: DeepPHY protocol, observations, keyframes, snapshots, packaged levels and their solutions."""
 
 import gymnasium
 import numpy as np
@@ -108,3 +108,11 @@ def test_plays_science_birds_level_files(reference_levels):
         _, _, terminated, truncated, info = env.step("[shoot(angle=50, power=1.0)]")
         done, steps = terminated or truncated, steps + 1
     assert steps <= 4 and 0.0 <= info["progress"] <= 1.0
+
+
+def test_options_are_validated():
+    with pytest.raises(ValueError, match="life_quirk"):
+        AngryBirdsEnv(life_quirk="false")
+    quirky = AngryBirdsEnv(life_quirk=True, record_keyframes=False)
+    quirky.reset(options={"task_id": "1-01"})
+    assert {t.life for t in quirky.world.alive("block")} <= {5.0}
