@@ -1,0 +1,60 @@
+"""Build the project's 100 pool games: seeded racks (seed = game number) and a recorded solution for each, found by
+the rollout solver. Deterministic; resumable (games already in the output are kept) and splittable by range.
+
+    python -m icprl_envs_pool.build_tasks [--games 100] [--start 0] [--stop 100] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+from importlib import resources
+from pathlib import Path
+
+from icprl_envs_pool.codec import PoolCodec
+from icprl_envs_pool.solver import play, solve
+from icprl_envs_pool.tasks import GAMES_FILE, seeded_rack
+
+SOLVER_SEED = 7_000_000  # the solver's rollouts for game g use seed SOLVER_SEED + g
+
+
+def _read(path: Path) -> dict[int, dict]:
+    if not path.exists():
+        return {}
+    return {int(g["game"]): g for g in json.loads(gzip.decompress(path.read_bytes()))["games"]}
+
+
+def _write(path: Path, games: dict[int, dict], total: int) -> None:
+    ids = [f"game-{g}" for g in sorted(games)]
+    doc = {"source": "icprl_envs_pool.build_tasks", "max_shots": 15, "splits": {"test": ids},
+           "games": [games[g] for g in sorted(games)]}
+    path.write_bytes(gzip.compress(json.dumps(doc, separators=(",", ":")).encode(), mtime=0))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--games", type=int, default=100)
+    parser.add_argument("--start", type=int, default=0)
+    parser.add_argument("--stop", type=int, default=None)
+    parser.add_argument("--out", type=Path, default=Path(str(resources.files("icprl_envs_pool").joinpath(GAMES_FILE))))
+    args = parser.parse_args(argv)
+    codec = PoolCodec()
+    games = _read(args.out)
+    for g in range(args.start, min(args.stop if args.stop is not None else args.games, args.games)):
+        if g in games:
+            continue
+        balls = seeded_rack(g)
+        solution = solve(balls, SOLVER_SEED + g, codec)
+        if solution is None:
+            print(f"game-{g}: no solution found, left out", flush=True)
+            continue
+        assert play(balls, solution, codec)[0], "a recorded solution must replay"
+        games[g] = {"game": g, "task_id": f"game-{g}", "seed": g, "balls": balls, "solution": solution}
+        print(f"game-{g}: solved in {len(solution)} shots", flush=True)
+        _write(args.out, games, args.games)
+    _write(args.out, games, args.games)
+
+
+if __name__ == "__main__":
+    main()
