@@ -28,7 +28,8 @@ def scripted():
 
     yield start
     for server in servers:
-        server.stop()
+        if not server.stopped:
+            server.stop()
 
 
 @pytest.fixture()

@@ -44,8 +44,8 @@ class ScriptedServer(ThreadingHTTPServer):
     daemon_threads = True
 
     def __init__(self, script: list[Step] | None = None, reply: Callable[[dict], Step] = numbered_reply,
-                 delay: float = 0.0) -> None:
-        super().__init__(("127.0.0.1", 0), _ScriptedHandler)
+                 delay: float = 0.0, port: int = 0) -> None:
+        super().__init__(("127.0.0.1", port), _ScriptedHandler)
         self.script, self.reply, self.delay = list(script or []), reply, delay
         self.bodies: list[dict[str, Any]] = []
         self.headers_seen: list[dict[str, str]] = []
@@ -64,7 +64,10 @@ class ScriptedServer(ThreadingHTTPServer):
             scripted = self.script.pop(0) if self.script else None
         return scripted or self.reply(body)
 
+    stopped = False
+
     def stop(self) -> None:
+        self.stopped = True
         self.shutdown()
         self.server_close()
 
