@@ -1,0 +1,274 @@
+"""A local image-text-to-text model behind one batched `generate`, built from the core's backend-neutral `Prompt`s.
+
+Every backend of this distribution (policy, world model, GRPO) goes through `ChatModel`, so that message layout,
+context fitting and sampling are done once. Sequences are left-padded: generation appends on the right, and training
+reads the reply tokens at the right end of each row.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import pathlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from PIL import Image
+from transformers import AutoImageProcessor, AutoModelForImageTextToText, AutoProcessor, AutoTokenizer, LogitsProcessor
+
+from icprl_core.prompting import Prompt
+
+# Qwen2.5-VL's chat layout (system, user with images, assistant), for a tokenizer that ships without a template.
+QWEN_CHAT_TEMPLATE = (
+    "{% for message in messages %}<|im_start|>{{ message['role'] }}\n"
+    "{% if message['content'] is string %}{{ message['content'] }}"
+    "{% else %}{% for part in message['content'] %}"
+    "{% if part['type'] == 'image' %}<|vision_start|><|image_pad|><|vision_end|>"
+    "{% elif part['type'] == 'text' %}{{ part['text'] }}{% endif %}"
+    "{% endfor %}{% endif %}<|im_end|>\n{% endfor %}"
+    "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
+)
+DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
+
+
+class ContextOverflow(ValueError):
+    """The prompt does not fit the model's context even with every droppable history image removed."""
+
+
+def load_processor(path: pathlib.Path):
+    """The model's processor; without torchvision a Qwen-VL processor cannot build its video processor, so the
+    tokenizer and image processor are assembled into a processor subclass that has none (SPEC §7)."""
+    try:
+        return AutoProcessor.from_pretrained(path)
+    except (ImportError, AttributeError, ValueError, TypeError, OSError):
+        tokenizer = AutoTokenizer.from_pretrained(path)
+        image_processor = AutoImageProcessor.from_pretrained(path, backend="pil")
+        cls = _without_video(_processor_class(path))
+        template = pathlib.Path(path, "chat_template.jinja")
+        chat_template = template.read_text() if template.exists() else tokenizer.chat_template
+        return cls(image_processor=image_processor, tokenizer=tokenizer, video_processor=None,
+                   chat_template=chat_template)
+
+
+def _processor_class(path: pathlib.Path):
+    import json
+
+    import transformers
+
+    config = json.loads(pathlib.Path(path, "config.json").read_text())
+    names = {"qwen2_5_vl": "Qwen2_5_VLProcessor", "qwen2_vl": "Qwen2VLProcessor"}
+    name = names.get(config.get("model_type"))
+    if name is None:
+        raise ValueError(f"cannot build a processor without torchvision for model type {config.get('model_type')!r}")
+    return getattr(transformers, name)
+
+
+def _without_video(cls):
+    class ImageOnlyProcessor(cls):
+        """The processor without a video processor: its class check would import torchvision."""
+
+        def check_argument_for_proper_class(self, argument_name, argument):
+            if argument_name == "video_processor" and argument is None:
+                return None
+            return super().check_argument_for_proper_class(argument_name, argument)
+
+    ImageOnlyProcessor.__name__ = cls.__name__
+    return ImageOnlyProcessor
+
+
+def messages(prompt: Prompt) -> list[dict]:
+    """Chat messages of a `Prompt`: each image after its label, then the prompt text."""
+    content: list[dict] = []
+    for i, image in enumerate(prompt.images):
+        content.append({"type": "text", "text": f"Image {i + 1}: {image.label}.\n"})
+        content.append({"type": "image"})
+    content.append({"type": "text", "text": prompt.text})
+    return [{"role": "system", "content": prompt.system}, {"role": "user", "content": content}]
+
+
+class PerRowSampling(LogitsProcessor):
+    """Temperature and top-p per row, so one `generate` serves queries at different temperatures.
+
+    A row at temperature 0 keeps only its argmax (greedy) inside the same sampling call."""
+
+    def __init__(self, temperatures: torch.Tensor, top_p: float) -> None:
+        self.temperatures = temperatures
+        self.top_p = top_p
+
+    def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
+        scores = scores.float()
+        greedy = self.temperatures <= 0
+        scaled = scores / torch.where(greedy, torch.ones_like(self.temperatures), self.temperatures)[:, None]
+        if self.top_p < 1.0:
+            ordered, order = scaled.sort(dim=-1, descending=True)
+            cumulative = ordered.softmax(-1).cumsum(-1)
+            drop_sorted = cumulative - ordered.softmax(-1) > self.top_p  # keep the token that crosses top_p
+            drop = torch.zeros_like(drop_sorted).scatter(-1, order, drop_sorted)
+            scaled = scaled.masked_fill(drop, float("-inf"))
+        best = scores.argmax(-1, keepdim=True)
+        only_best = torch.full_like(scaled, float("-inf")).scatter(-1, best, 0.0)
+        return torch.where(greedy[:, None], only_best, scaled)
+
+
+@dataclass
+class Encoded:
+    """One prompt turned into model inputs: token ids (image tokens expanded) and its images' pixels."""
+
+    ids: list[int]
+    pixel_values: torch.Tensor | None
+    image_grid_thw: torch.Tensor | None
+    images_kept: int
+
+
+class ChatModel:
+    """A local image-text-to-text model (Qwen2.5-VL first) with batched generation of n samples per prompt."""
+
+    def __init__(
+        self,
+        path: str | pathlib.Path,
+        device: str = "cpu",
+        dtype: str = "float32",
+        max_context: int | None = None,
+        max_images: int | None = None,
+    ) -> None:
+        if dtype not in DTYPES:
+            raise ValueError(f"dtype must be one of {sorted(DTYPES)}, got {dtype!r}")
+        self.path = pathlib.Path(path)
+        if not (self.path / "config.json").exists():
+            raise FileNotFoundError(f"no model at {self.path} (expected a folder with config.json)")
+        self.device = torch.device(device)
+        self.model = AutoModelForImageTextToText.from_pretrained(self.path, dtype=DTYPES[dtype]).to(self.device)
+        self.model.eval()
+        self.processor = load_processor(self.path)
+        self.tokenizer = self.processor.tokenizer
+        if self.tokenizer.pad_token_id is None:
+            self.tokenizer.pad_token = self.tokenizer.eos_token
+        text_config = self.model.config.get_text_config()
+        self.max_context = int(max_context or text_config.max_position_embeddings)
+        self.max_images = max_images
+
+    # ---- prompts → ids ----------------------------------------------------------------------------------------
+    def encode(self, prompt: Prompt, reserve: int = 0) -> Encoded:
+        """The prompt's ids, dropping the oldest history images (never the observation) until `reserve` more tokens
+        fit in the context; `ContextOverflow` when even the kept images do not fit."""
+        if self.max_images is not None:
+            prompt = prompt.within(self.max_images)
+        while True:
+            encoded = self._encode_exactly(prompt)
+            if len(encoded.ids) + reserve <= self.max_context:
+                return encoded
+            if not any(not image.keep for image in prompt.images):
+                raise ContextOverflow(
+                    f"prompt of {len(encoded.ids)} tokens + {reserve} to generate exceeds the context of "
+                    f"{self.max_context} tokens with only the current observation's images left"
+                )
+            prompt = prompt.within(len(prompt.images) - 1)
+
+    def _encode_exactly(self, prompt: Prompt) -> Encoded:
+        text = self.processor.apply_chat_template(messages(prompt), add_generation_prompt=True, tokenize=False)
+        images = [Image.fromarray(np.ascontiguousarray(image.pixels, dtype=np.uint8)) for image in prompt.images]
+        inputs = self.processor(text=[text], images=images or None, return_tensors="pt")
+        return Encoded(
+            ids=inputs["input_ids"][0].tolist(),
+            pixel_values=inputs.get("pixel_values"),
+            image_grid_thw=inputs.get("image_grid_thw"),
+            images_kept=len(images),
+        )
+
+    def reply_ids(self, reply: str, finished: bool = True) -> list[int]:
+        """Token ids of a reply as the model would have written it (with its end-of-turn token when finished)."""
+        ids = self.tokenizer(reply, add_special_tokens=False)["input_ids"]
+        return ids + [self.tokenizer.eos_token_id] if finished else ids
+
+    def collate(self, encoded: Sequence[Encoded], continuations: Sequence[Sequence[int]] | None = None) -> dict:
+        """Left-padded batch of prompts, each followed by its continuation ids (for scoring and training)."""
+        continuations = continuations or [[] for _ in encoded]
+        rows = [list(e.ids) + list(c) for e, c in zip(encoded, continuations)]
+        width = max(len(r) for r in rows)
+        pad = self.tokenizer.pad_token_id
+        input_ids = torch.full((len(rows), width), pad, dtype=torch.long)
+        attention = torch.zeros((len(rows), width), dtype=torch.long)
+        for i, row in enumerate(rows):
+            input_ids[i, width - len(row):] = torch.tensor(row, dtype=torch.long)
+            attention[i, width - len(row):] = 1
+        batch = {"input_ids": input_ids.to(self.device), "attention_mask": attention.to(self.device)}
+        pixels = [e.pixel_values for e in encoded if e.pixel_values is not None]
+        if pixels:
+            batch["pixel_values"] = torch.cat(pixels).to(self.device, self.model.dtype)
+            batch["image_grid_thw"] = torch.cat([e.image_grid_thw for e in encoded if e.image_grid_thw is not None])
+            batch["image_grid_thw"] = batch["image_grid_thw"].to(self.device)
+        return batch
+
+    # ---- generation -----------------------------------------------------------------------------------------------
+    @torch.no_grad()
+    def generate_ids(
+        self,
+        prompts: Sequence[Prompt],
+        n: int,
+        temperature: float | Sequence[float],
+        top_p: float,
+        max_new_tokens: int,
+        seed: int | None = None,
+        encoded: Sequence[Encoded] | None = None,
+    ) -> list[list[list[int]]]:
+        """n sampled continuations (token ids, without padding or end-of-turn) per prompt, all in one `generate`."""
+        if not prompts:
+            return []
+        if n < 1:
+            raise ValueError(f"n must be at least 1, got {n}")
+        temperatures = [float(temperature)] * len(prompts) if np.isscalar(temperature) else list(temperature)
+        if len(temperatures) != len(prompts) or any(t < 0 for t in temperatures):
+            raise ValueError("need one non-negative temperature per prompt")
+        encoded = list(encoded) if encoded is not None else [self.encode(p, reserve=max_new_tokens) for p in prompts]
+        batch = self.collate(encoded)
+        sample = any(t > 0 for t in temperatures)
+        copies = n if sample else 1  # greedy rows are identical: decode once, repeat
+        per_row = torch.tensor(temperatures, device=self.device).repeat_interleave(copies)
+        sampling = {"do_sample": True, "temperature": 1.0, "top_p": 1.0, "top_k": 0,
+                    "logits_processor": [PerRowSampling(per_row, float(top_p))]} if sample else {"do_sample": False}
+        with _seeded(seed, self.device):
+            out = self.model.generate(
+                **batch,
+                **sampling,
+                max_new_tokens=max_new_tokens,
+                num_return_sequences=copies,
+                pad_token_id=self.tokenizer.pad_token_id,
+                eos_token_id=self.tokenizer.eos_token_id,
+            )
+        new = out[:, batch["input_ids"].shape[1]:].tolist()
+        stops = {self.tokenizer.eos_token_id, self.tokenizer.pad_token_id}
+        rows = [_until(row, stops) for row in new]
+        return [[rows[i * copies + (j if sample else 0)] for j in range(n)] for i in range(len(prompts))]
+
+    def generate(
+        self,
+        prompts: Sequence[Prompt],
+        n: int,
+        temperature: float | Sequence[float],
+        top_p: float,
+        max_new_tokens: int,
+        seed: int | None = None,
+    ) -> list[list[str]]:
+        """n sampled replies per prompt (batched across prompts); temperature 0 is greedy; a list gives one per prompt."""
+        ids = self.generate_ids(prompts, n, temperature, top_p, max_new_tokens, seed)
+        return [[self.tokenizer.decode(row, skip_special_tokens=True) for row in rows] for rows in ids]
+
+
+def _until(row: list[int], stops: set[int]) -> list[int]:
+    for i, token in enumerate(row):
+        if token in stops:
+            return row[:i]
+    return row
+
+
+@contextlib.contextmanager
+def _seeded(seed: int | None, device: torch.device):
+    """Sampling reproducible from `seed`, without disturbing the caller's random state."""
+    if seed is None:
+        yield
+        return
+    devices = [device] if device.type == "cuda" else []
+    with torch.random.fork_rng(devices=devices):
+        torch.manual_seed(seed)
+        yield

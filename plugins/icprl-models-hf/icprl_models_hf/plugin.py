@@ -1,0 +1,11 @@
+"""Registers the transformers backends and the `train-policy` command; torch loads only when one is built or run."""
+
+from __future__ import annotations
+
+from icprl_core import hookimpl
+from icprl_core.plugins import lazy
+
+
+@hookimpl
+def icprl_register_policies(register):
+    register("hf", lazy("icprl_models_hf.policy:HFPolicy"))

@@ -1,0 +1,35 @@
+"""Shared fixtures: one tiny random Qwen2.5-VL saved to a folder per session, and its loaded ChatModel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from icprl_core.prompting import Prompt, PromptImage
+from icprl_models_hf.chat import ChatModel
+from icprl_models_hf.tiny import save_tiny_qwen
+
+
+@pytest.fixture(scope="session")
+def tiny_model_path(tmp_path_factory):
+    return save_tiny_qwen(tmp_path_factory.mktemp("tiny-qwen"), seed=0)
+
+
+@pytest.fixture(scope="session")
+def chat_model(tiny_model_path):
+    return ChatModel(tiny_model_path)
+
+
+@pytest.fixture()
+def prompt_with_history():
+    rng = np.random.default_rng(0)
+    frame = lambda: rng.integers(0, 255, (64, 64, 3), dtype=np.uint8)  # noqa: E731
+    return Prompt(
+        system="You play a physics game.",
+        text="Answer in this format: Cell: N, Radius: R",
+        images=[
+            PromptImage(label="the current scene", pixels=frame(), keep=True),
+            PromptImage(label="attempt 1, frame 1", pixels=frame()),
+            PromptImage(label="attempt 2, frame 1", pixels=frame()),
+        ],
+    )
