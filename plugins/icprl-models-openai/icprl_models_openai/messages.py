@@ -113,7 +113,7 @@ def _read_user_parts(content: Any, texts: list[str], images: list[PromptImage]) 
                 raise MessageError("an image_url part needs image_url.url")
             match = _LABEL.match(pending) if pending is not None else None
             label = match.group(2) if match else f"image {len(images) + 1}"
-            images.append(PromptImage(label=label, pixels=decode_image(url)))
+            images.append(PromptImage(label=label, pixels=decode_image(url), keep=True))  # the sender chose it
             pending = None
         else:
             raise MessageError(f"unsupported content part type {kind!r} (text and image_url are)")

@@ -3,7 +3,9 @@
 It lets the `openai` backend (or any OpenAI client) use a model loaded with transformers, for example from another
 machine through an SSH tunnel (`ssh -L 8000:127.0.0.1:8000 host`); it never listens on a public address. Requests that
 arrive together are generated together: a batcher thread collects up to `max_batch` requests within `batch_wait_s`
-and calls the model's `generate` once for those with the same sampling parameters. Endpoints: `POST
+and calls the model's `generate` once for those with the same `n`, top-p and token limit (temperatures may differ:
+the model samples each row at its own). Images arrive chosen by the client and are never dropped here: a prompt
+that does not fit the model's context is refused with 400, as hosted APIs do. Endpoints: `POST
 /v1/chat/completions` (no streaming), `GET /v1/models`, `GET /health`. Errors come back in OpenAI's shape,
 `{"error": {"message", "type", "code"}}`, with 400 for a bad request and 500 for a failed generation.
 """
@@ -62,7 +64,6 @@ class Sampling:
     """Requests with equal sampling parameters can share one `generate` call."""
 
     n: int
-    temperature: float
     top_p: float
     max_new_tokens: int
 
@@ -71,6 +72,7 @@ class Sampling:
 class _Job:
     prompt: Prompt
     sampling: Sampling
+    temperature: float
     seed: int | None
     future: Future
 
@@ -91,9 +93,9 @@ class GenerationBatcher:
         self._thread = threading.Thread(target=self._loop, name="icprl-serve-generate", daemon=True)
         self._thread.start()
 
-    def submit(self, prompt: Prompt, sampling: Sampling, seed: int | None) -> list[str]:
+    def submit(self, prompt: Prompt, sampling: Sampling, temperature: float, seed: int | None) -> list[str]:
         future: Future = Future()
-        self._queue.put(_Job(prompt, sampling, seed, future))
+        self._queue.put(_Job(prompt, sampling, temperature, seed, future))
         return future.result()
 
     def close(self) -> None:
@@ -128,7 +130,7 @@ class GenerationBatcher:
             texts = self.model.generate(
                 [job.prompt for job in jobs],
                 n=sampling.n,
-                temperature=sampling.temperature,
+                temperature=[job.temperature for job in jobs],
                 top_p=sampling.top_p,
                 max_new_tokens=sampling.max_new_tokens,
                 seed=jobs[0].seed,
@@ -136,9 +138,12 @@ class GenerationBatcher:
             if len(texts) != len(jobs):
                 raise RuntimeError(f"the model returned {len(texts)} answers for {len(jobs)} prompts")
         except Exception as exc:  # a failed generation fails its requests, not the server
-            log.exception("generation failed")
-            for job in jobs:
-                job.future.set_exception(exc)
+            if len(jobs) > 1:  # one bad prompt (too long, say) must not fail the others batched with it
+                for job in jobs:
+                    self._generate(sampling, [job])
+                return
+            log.warning("generation failed: %s: %s", type(exc).__name__, exc)
+            jobs[0].future.set_exception(exc)
             return
         for job, answers in zip(jobs, texts):
             job.future.set_result(list(answers))
@@ -183,9 +188,11 @@ class ChatServer(ThreadingHTTPServer):
         except MessageError as exc:
             raise _RequestError(str(exc)) from None
         limit = request.max_completion_tokens or request.max_tokens or self.max_new_tokens
-        sampling = Sampling(request.n, request.temperature, request.top_p, min(limit, self.max_new_tokens))
+        sampling = Sampling(request.n, request.top_p, min(limit, self.max_new_tokens))
         try:
-            texts = self.batcher.submit(prompt, sampling, request.seed)
+            texts = self.batcher.submit(prompt, sampling, request.temperature, request.seed)
+        except ValueError as exc:  # the model's refusal of this request (its prompt overflows the context, ...)
+            raise _RequestError(f"{type(exc).__name__}: {exc}") from None
         except Exception as exc:
             raise _RequestError(f"generation failed: {type(exc).__name__}: {exc}", HTTPStatus.INTERNAL_SERVER_ERROR)
         return {
