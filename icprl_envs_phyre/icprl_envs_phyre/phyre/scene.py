@@ -91,6 +91,7 @@ class Task(BaseModel):
     goal: Goal
     scene: SceneSpec
     solutions: list[tuple[float, float, float]] = Field(default_factory=list)
+    solving_actions: list[tuple[int, int]] = Field(default_factory=list)  # (cell, radius) of `solutions`, when known
 
     @model_validator(mode="after")
     def _goal_in_scene(self) -> "Task":

@@ -41,6 +41,14 @@ class TaskSimulator:
             )
         return ball
 
+    def is_valid(self, action: tuple[float, float, float]) -> bool:
+        """Whether PHYRE would simulate this action at all (no simulation is run)."""
+        try:
+            self.place_ball(action)
+        except ActionRejected:
+            return False
+        return True
+
     def evaluate(self, action: tuple[float, float, float] | None, record_poses: bool = False) -> Evaluation:
         """Simulate a normalized ball action (None: the scene without a ball)."""
         ball = None
