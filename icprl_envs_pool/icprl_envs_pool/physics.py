@@ -172,18 +172,23 @@ def resolve_ball_ball(phys: Physics, v1, w1, v2, w2, n):
     return np.array(o1[:2]), np.array(unrot(nw1)), np.array(o2[:2]), np.array(unrot(nw2))
 
 
-def _bisect(f, lo: float, hi: float, iters: int = 60) -> float:
-    flo = f(lo)
-    if flo * f(hi) > 0:
-        return hi if abs(f(hi)) < abs(flo) else lo
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        fm = f(mid)
-        if fm * flo <= 0:
-            hi = mid
-        else:
-            lo, flo = mid, fm
-    return 0.5 * (lo + hi)
+def _first_upcrossing(f, lo: float, hi: float, samples: int = 48) -> float:
+    """The first t in [lo, hi] where f turns from <= 0 to > 0 (scan, then bisection); hi if it never does."""
+    step = (hi - lo) / samples
+    a, fa = lo, f(lo)
+    for k in range(1, samples + 1):
+        b = lo + k * step
+        fb = f(b)
+        if fa <= 0 < fb:
+            for _ in range(50):
+                mid = 0.5 * (a + b)
+                if f(mid) <= 0:
+                    a = mid
+                else:
+                    b = mid
+            return 0.5 * (a + b)
+        a, fa = b, fb
+    return hi
 
 
 def stronge_compliant(v_t0: float, v_n0: float, mu: float, e_n: float, omega_ratio: float) -> tuple[float, float]:
@@ -207,7 +212,8 @@ def stronge_compliant(v_t0: float, v_n0: float, mu: float, e_n: float, omega_rat
         if abs(r) < 1e-12:
             t_slip = t_f
         else:
-            t_slip = _bisect(lambda t: abs(r * math.sin(w_t * t)) - mu * eta2 * w_t * math.sin(phase(t)), t_c, t_f)
+            t_slip = _first_upcrossing(
+                lambda t: abs(r * math.sin(w_t * t)) - mu * eta2 * w_t * math.sin(phase(t)), t_c, t_f)
         v_tf = v_t0 * math.cos(w_t * t_slip) + mu * v_n0 * beta * e_n * (1 + math.cos(phase(t_slip)))
     else:  # slips, sticks, slips again
         if r <= mu * beta:
@@ -229,7 +235,7 @@ def stronge_compliant(v_t0: float, v_n0: float, mu: float, e_n: float, omega_rat
                 phase(t)
             )
 
-        t_slip = _bisect(gap, max(t_c, t_stick), t_f)
+        t_slip = _first_upcrossing(gap, max(t_c, t_stick + 1e-9), t_f)  # stick holds until the force limit
         dt = t_slip - t_stick
         v_tf = w_t * u_s * math.sin(w_t * dt) + v_s * math.cos(w_t * dt)
         v_tf += beta * mu * v_n0 * e_n * (1 + math.cos(phase(t_slip)))
