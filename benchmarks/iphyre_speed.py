@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -24,18 +25,19 @@ ORIGINAL_SCRIPT = Path(__file__).with_name("iphyre_speed_original.py")
 FPS = 60
 
 
-def ours(games) -> float:
-    """Simulated seconds per wall second over the workload."""
-    start = time.perf_counter()
+def ours(games) -> tuple[float, float]:
+    """Simulated seconds per wall second and per CPU second over the workload (building each world included)."""
+    start, cpu = time.perf_counter(), time.process_time()
     simulated = 0.0
     for game in games:
         simulated += run_plan(game.params, [], FPS).steps / FPS
-    return simulated / (time.perf_counter() - start)
+    return simulated / (time.perf_counter() - start), simulated / (time.process_time() - cpu)
 
 
-def original(python: str, mode: str) -> float:
+def original(python: str, mode: str) -> tuple[float, float]:
     out = subprocess.run([python, str(ORIGINAL_SCRIPT), mode, str(FPS)], capture_output=True, text=True, check=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])["sim_s_per_wall_s"]
+    figures = json.loads(out.stdout.strip().splitlines()[-1])
+    return figures["sim_s_per_wall_s"], figures["sim_s_per_cpu_s"]
 
 
 def main() -> None:
@@ -45,18 +47,24 @@ def main() -> None:
     parser.add_argument("--original-python", help="python of a virtualenv with iphyre==0.2.3 and pymunk 6")
     args = parser.parse_args()
     games = load_task_file(args.reference).games
-    results: dict[str, list[float]] = {"ours": [], "original simulate": [], "original env.step loop": []}
+    results: dict[str, list[tuple[float, float]]] = {"ours": [], "original simulate": [], "original env.step loop": []}
     for _ in range(args.rounds):
         results["ours"].append(ours(games))
         if args.original_python:
             results["original simulate"].append(original(args.original_python, "simulate"))
             results["original env.step loop"].append(original(args.original_python, "step"))
     print(f"workload: {len(games)} official games x {MAX_TIME:g} s at {FPS} fps, no clicks, no rendering, one core")
+    print(f"machine load (1-min average) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     for name, values in results.items():
         if values:
-            print(f"{name:24s} best {max(values):8.0f}  median {sorted(values)[len(values) // 2]:8.0f} simulated s / wall s")
+            wall = sorted(v[0] for v in values)
+            cpu = sorted(v[1] for v in values)
+            print(
+                f"{name:24s} simulated s per wall s: best {wall[-1]:7.0f} median {wall[len(wall) // 2]:7.0f};"
+                f"  per CPU s: best {cpu[-1]:7.0f} median {cpu[len(cpu) // 2]:7.0f}"
+            )
     if not args.original_python:
-        print("original: not measured (give --original-python); the issue quotes about 4,000 (simulate) and 320 (step loop)")
+        print("original: not measured (give --original-python); the issue quotes ~4,000 (simulate), ~320 (step loop)")
 
 
 if __name__ == "__main__":

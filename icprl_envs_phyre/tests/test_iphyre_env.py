@@ -1,0 +1,128 @@
+"""The `iphyre` environment: gymnasium's checker, the attempt protocol, keyframes, events, options and failures."""
+
+from pathlib import Path
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import icprl_core
+from icprl_envs_phyre.iphyre.codec import IPhyrePlan
+from icprl_envs_phyre.iphyre.env import IPhyreEnv
+from icprl_envs_phyre.iphyre.game import Click
+
+REFERENCE = Path("/work/shared/reference/iphyre/games_and_solutions_dev.json")
+needs_reference = pytest.mark.skipif(not REFERENCE.exists(), reason="reference data not present")
+PENDULUM_SOLUTION = '```json\n[{"time": 1.45, "index": 0}, {"time": 2.65, "index": 1}]\n```'
+
+
+@pytest.fixture(scope="module")
+def official():
+    return IPhyreEnv(task_file=str(REFERENCE))
+
+
+def test_check_env_passes_on_the_own_games():
+    env = gymnasium.make("icprl_envs_phyre:icprl/IPHYRE-v0").unwrapped  # through make, so it has a spec
+    check_env(env, skip_render_check=False)
+
+
+def test_make_by_name_and_gymnasium_id():
+    env = icprl_core.make("iphyre", render_mode="rgb_array")
+    assert isinstance(env, IPhyreEnv) and env.protocol.horizon == "sequence" and env.protocol.max_attempts == 10
+    assert env.protocol.default_strategy == "perturbation" and env.fps == 10
+    gym_env = gymnasium.make("icprl_envs_phyre:icprl/IPHYRE-v0")
+    assert isinstance(gym_env.unwrapped, IPhyreEnv)
+
+
+@needs_reference
+def test_a_known_solution_solves_in_one_step_with_five_keyframes_and_events(official):
+    obs, info = official.reset(options={"task_id": "pendulum"})
+    assert obs["image"].shape == (600, 600, 3) and info["progress"] == 0.0
+    assert "Gray block 1" in obs["text"]
+    _, reward, terminated, truncated, info = official.step(PENDULUM_SOLUTION)
+    assert (reward, terminated, truncated) == (1.0, True, False)
+    assert info["valid"] and info["solved"] and info["progress"] == 1.0 and info["solved_time"] == 7.8
+    assert info["click_steps"] == [15, 27] and info["steps_simulated"] == 78
+    assert len(info["keyframes"]) == 5 and all(k.shape == (600, 600, 3) for k in info["keyframes"])
+    assert not np.array_equal(info["keyframes"][0], info["keyframes"][-1])
+    assert info["events"][0] == "At 1.5 s gray block 0 was eliminated."
+    assert info["events"][-1].startswith("Solved at 7.8 s")
+
+
+@needs_reference
+def test_an_invalid_plan_uses_the_attempt_and_says_why(official):
+    official.reset(options={"task_id": "pendulum"})
+    _, reward, terminated, _, info = official.step('[{"time": 1.0, "index": 5}]')
+    assert reward == 0.0 and terminated and not info["valid"] and not info["solved"]
+    assert "index 5 is out of range" in info["error"]
+
+
+@needs_reference
+def test_a_failed_plan_reports_the_balls_left_and_partial_progress(official):
+    official.reset(options={"task_id": "multi_ball_hinder"})
+    _, reward, terminated, _, info = official.step("[]")
+    assert reward == 0.0 and terminated and not info["solved"] and info["steps_simulated"] == 151
+    assert info["events"][-1] == "Time is up at 15 s: 2 of 2 red balls are still in the scene."
+    assert 0.0 <= info["progress"] < 1.0
+
+
+@needs_reference
+def test_json_object_form_and_structured_actions_are_accepted(official):
+    official.reset(options={"task_id": "pendulum"})
+    assert official.step([{"time": 1.45, "index": 0}, {"time": 2.65, "index": 1}])[4]["solved"]
+    official.reset(options={"task_id": "pendulum"})
+    plan = IPhyrePlan(clicks=(Click(time=1.45, index=0), Click(time=2.65, index=1)))
+    assert official.step(plan)[4]["solved"]
+
+
+@needs_reference
+def test_snapshot_and_restore_replay_the_same_state(official):
+    official.reset(options={"task_id": "pendulum"})
+    snap = official.snapshot()
+    _, _, _, _, first = official.step(PENDULUM_SOLUTION)
+    official.restore(snap)
+    _, _, _, _, again = official.step(PENDULUM_SOLUTION)
+    assert first["steps_simulated"] == again["steps_simulated"] and again["solved"]
+
+
+@needs_reference
+def test_fps_changes_the_physics_as_in_the_original():
+    fast = IPhyreEnv(task_file=str(REFERENCE), fps=60, record_keyframes=False)
+    fast.reset(options={"task_id": "multi_ball_lever"})
+    assert not fast.step("[]")[4]["solved"]  # the original: fails at 60 fps ...
+    slow = IPhyreEnv(task_file=str(REFERENCE), record_keyframes=False)
+    slow.reset(options={"task_id": "multi_ball_lever"})
+    info = slow.step("[]")[4]
+    assert info["solved"] and info["solved_time"] == 9.7 and info["keyframes"] == []  # ... and solves at 10 fps
+
+
+@needs_reference
+def test_reference_file_games_and_their_solutions_load(official):
+    ids = official.task_ids("test")
+    assert len(ids) == 40 and ids[:4] == ["support", "noisy_support", "support_hinder", "multi_ball_stack"]
+    official.reset(options={"task_id": "support"})
+    assert len(official.game_solutions()) == 3
+    with pytest.raises(KeyError, match="no split 'train'"):
+        official.task_ids("train")
+
+
+def test_bad_options_and_unknown_tasks_are_refused(tmp_path):
+    with pytest.raises(ValueError, match="fps must be"):
+        IPhyreEnv(fps=0)
+    with pytest.raises(ValueError, match="task_set must be"):
+        IPhyreEnv(task_set="nope")
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"g": {"block": [], "ball": [[1, 2, 3]], "eli": [0], "dynamic": [1]}}')
+    with pytest.raises(ValueError):
+        IPhyreEnv(task_file=str(bad))
+    env = IPhyreEnv()
+    with pytest.raises(KeyError):
+        env.reset(options={"task_id": "no_such_game"})
+
+
+def test_annotated_image_draws_ids_on_gray_blocks_only():
+    env = IPhyreEnv()
+    obs, _ = env.reset(seed=3)
+    assert not np.array_equal(obs["image"], obs["annotated"])
+    assert env.render().shape == (600, 600, 3)

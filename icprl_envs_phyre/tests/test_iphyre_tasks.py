@@ -1,0 +1,65 @@
+"""The project's own 40 games: groups, split, and recorded solutions that the simulator confirms; the loaders."""
+
+import gzip
+import json
+
+import pytest
+
+from icprl_envs_phyre.iphyre.codec import IPhyreCodec
+from icprl_envs_phyre.iphyre.physics import World, run_plan
+from icprl_envs_phyre.iphyre.tasks import GROUPS, load_own, load_task_file, parse_task_file
+
+
+@pytest.fixture(scope="module")
+def own():
+    return load_own()
+
+
+def test_forty_games_in_four_groups_of_ten_split_train_test(own):
+    assert len(own.games) == 40
+    assert {g: sum(x.group == g for x in own.games) for g in GROUPS} == {g: 10 for g in GROUPS}
+    train, test = own.split("train"), own.split("test")
+    assert len(train) == len(test) == 20 and not set(train) & set(test)
+    assert [own.game(n).group for n in test[:4]] == list(GROUPS)  # round-robin over the groups
+    with pytest.raises(KeyError, match="no split"):
+        own.split("validation")
+
+
+@pytest.mark.parametrize("fps", ["10", "60"])
+def test_every_recorded_solution_solves_and_no_game_is_solved_by_waiting(own, fps):
+    for game in own.games:
+        plans = game.solutions.get(fps, ())
+        if fps == "10":
+            assert len(plans) >= 3, game.name
+        for clicks in plans:
+            assert run_plan(game.params, IPhyreCodec.plan(clicks).clicks, int(fps)).solved, (game.name, fps, clicks)
+        assert not run_plan(game.params, [], int(fps)).solved, game.name
+
+
+def test_each_gray_block_is_removed_by_a_click_on_its_own_centre(own):
+    for game in own.games:
+        for index, block in enumerate(game.params.eliminable_blocks):
+            with World(game.params) as world:
+                assert world.eliminate(index) == block
+
+
+def test_own_schema_round_trips_through_a_task_file(own, tmp_path):
+    path = tmp_path / "own.json.gz"
+    with gzip.open(path, "wt") as f:
+        json.dump({"games": [g.model_dump(mode="json") for g in own.games], "splits": {"test": own.split("test")}}, f)
+    loaded = load_task_file(path)
+    assert loaded.split("test") == own.split("test") and loaded.game(own.games[0].name) == own.games[0]
+
+
+def test_task_files_are_validated():
+    with pytest.raises(ValueError, match="not an I-PHYRE task file"):
+        parse_task_file([1, 2, 3], "bad")
+    params = {"block": [[[0, 10], [50, 10]]], "ball": [[25, 0, 5]], "eli": [1, 0], "dynamic": [0, 1]}
+    with pytest.raises(ValueError, match="unknown games"):
+        parse_task_file({"games": [{"name": "a", "params": params}], "splits": {"test": ["x"]}}, "bad")
+    with pytest.raises(ValueError, match="at least 1"):
+        parse_task_file({"games": []}, "empty")
+    with pytest.raises(ValueError, match="unique"):
+        parse_task_file({"games": [{"name": "a", "params": params}, {"name": "a", "params": params}]}, "dup")
+    mapping = parse_task_file({"one": params}, "paras")
+    assert mapping.split("test") == ["one"] and mapping.game("one").params.eliminable_blocks == (0,)
