@@ -1,5 +1,6 @@
 """Build the project's 100 pool games: seeded racks (seed = game number) and a recorded solution for each, found by
-the rollout solver. Deterministic; resumable (games already in the output are kept) and splittable by range.
+the rollout solver. Deterministic; resumable (games already in the output are kept while their solutions still
+replay) and splittable by range.
 
     python -m icprl_envs_pool.build_tasks [--games 100] [--start 0] [--stop 100] [--out PATH]
 """
@@ -42,9 +43,9 @@ def main(argv: list[str] | None = None) -> None:
     codec = PoolCodec()
     games = _read(args.out)
     for g in range(args.start, min(args.stop if args.stop is not None else args.games, args.games)):
-        if g in games:
-            continue
         balls = seeded_rack(g)
+        if g in games and play(balls, games[g]["solution"], codec)[0]:
+            continue  # kept: its recorded solution still wins under the current physics
         solution = solve(balls, SOLVER_SEED + g, codec)
         if solution is None:
             print(f"game-{g}: no solution found, left out", flush=True)

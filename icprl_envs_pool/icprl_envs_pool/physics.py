@@ -66,6 +66,7 @@ class Physics:
     cue_end_mass: float
     friction_abc: tuple[float, float, float]
     omega_ratio: float
+    cushion_height: float
     respot_xy: tuple[float, float]
     constants: dict
 
@@ -93,6 +94,7 @@ def default_physics() -> Physics:
     return Physics(
         table=table, ball=ball, cue_mass=raw["cue"]["M"], cue_end_mass=raw["cue"]["end_mass"],
         friction_abc=(fr["a"], fr["b"], fr["c"]), omega_ratio=raw["cushion_omega_ratio"],
+        cushion_height=raw["cushion_height"],
         respot_xy=tuple(raw["respot_cue_xy"]), constants=raw,
     )
 
@@ -243,25 +245,28 @@ def stronge_compliant(v_t0: float, v_n0: float, mu: float, e_n: float, omega_rat
 
 
 def resolve_ball_cushion(phys: Physics, v, w, n):
-    """A ball against a cushion whose normal n points from the cushion to the ball centre: Stronge's compliant
-    frictional impact at the ball's equator. Side spin (w_z) slips the contact point and changes the rebound."""
+    """A ball against a cushion, n the horizontal normal from the cushion to the ball centre: Stronge's compliant
+    frictional impact along the 3D normal from the cushion nose (at `cushion_height`, above the ball's centre) to
+    the centre (pooltool 0.6's `get_normal_3d`). Side spin slips the contact point and changes the rebound; the
+    nose's height lets the rebound take off some of the ball's roll."""
     R = phys.ball.R
-    v3 = (v[0], v[1], 0.0)
-    d = (-n[0] * R, -n[1] * R, 0.0)
+    drop = phys.cushion_height - R
+    norm = math.sqrt(R * R + drop * drop)
+    n3 = (n[0] * R / norm, n[1] * R / norm, -drop / norm)
+    d = (-R * n3[0], -R * n3[1], -R * n3[2])  # centre to contact point
     cw = _cross(w, d)
-    vc = (v3[0] + cw[0], v3[1] + cw[1], cw[2])
-    vn0 = vc[0] * n[0] + vc[1] * n[1]
-    tang = (vc[0] - vn0 * n[0], vc[1] - vn0 * n[1], vc[2])
-    tmag = math.sqrt(tang[0] ** 2 + tang[1] ** 2 + tang[2] ** 2)
-    t_hat = (-tang[0] / tmag, -tang[1] / tmag, -tang[2] / tmag) if tmag > 1e-12 else (0.0, 0.0, 0.0)
+    vc = (v[0] + cw[0], v[1] + cw[1], cw[2])
+    vn0 = vc[0] * n3[0] + vc[1] * n3[1] + vc[2] * n3[2]
     if vn0 >= 0:
         return np.array(v, dtype=float), np.array(w, dtype=float)
+    tang = (vc[0] - vn0 * n3[0], vc[1] - vn0 * n3[1], vc[2] - vn0 * n3[2])
+    tmag = math.sqrt(tang[0] ** 2 + tang[1] ** 2 + tang[2] ** 2)
+    t_hat = (-tang[0] / tmag, -tang[1] / tmag, -tang[2] / tmag) if tmag > 1e-12 else (0.0, 0.0, 0.0)
     vtf, vnf = stronge_compliant(-tmag, vn0, phys.ball.f_c, phys.ball.e_c, phys.omega_ratio)
     dvn = vnf - vn0
     dvt = (vtf + tmag) / 3.5
-    nv = (v3[0] + dvn * n[0] + dvt * t_hat[0], v3[1] + dvn * n[1] + dvt * t_hat[1])
-    imp = (dvt * t_hat[0], dvt * t_hat[1], dvt * t_hat[2])
-    dw = _cross((-n[0], -n[1], 0.0), imp)
+    nv = (v[0] + dvn * n3[0] + dvt * t_hat[0], v[1] + dvn * n3[1] + dvt * t_hat[1])  # the vertical part is dropped
+    dw = _cross((-n3[0], -n3[1], -n3[2]), (dvt * t_hat[0], dvt * t_hat[1], dvt * t_hat[2]))
     nw = (w[0] + 2.5 / R * dw[0], w[1] + 2.5 / R * dw[1], w[2] + 2.5 / R * dw[2])
     return np.array(nv), np.array(nw)
 
