@@ -6,8 +6,8 @@ Deterministic and seeded: candidate k of box b is built from `numpy.random.defau
 candidates can be made in any order, in parallel (`--seeds`), and resumed from the cache (one JSON line each).
 A candidate is made constructively: a random layout, a random play of it, and Om Nom put where that play takes the
 candy after its last action. It is kept when waiting alone never feeds Om Nom, the project's solver finds a solution
-that replays, and DeepPHY's MOCK agent's success rate on it is measured. The 88 are then chosen per box so that the
-expected MOCK success rate is near the paper's 11.36 %.
+that replays, and DeepPHY's MOCK agent's success rate on it is measured. The 88 are then chosen per box so that a
+fresh MOCK estimate of the chosen set is near the paper's 11.36 % (`calibrated_choice`).
 """
 
 from __future__ import annotations
@@ -16,21 +16,29 @@ import argparse
 import gzip
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from icprl_envs_cutrope.codec import SLEEP_CHOICES, CutRopeAction, InvalidAction
+from icprl_core.protocols import InvalidAction
+
+from icprl_envs_cutrope.codec import SLEEP_CHOICES, CutRopeAction
 from icprl_envs_cutrope.levels import HEIGHT, WIDTH, Level, Solution, TaskSet
 from icprl_envs_cutrope.physics import CutRopeWorld
-from icprl_envs_cutrope.play import step_world
-from icprl_envs_cutrope.solver import MAX_STEPS, codec_for, replay, solve
+from icprl_envs_cutrope.play import MAX_STEPS, step_world
+from icprl_envs_cutrope.solver import codec_for, replay, solve
 from icprl_envs_cutrope.tasks import TASK_FILE
 
 SEED = 20260
 BOX_SIZES = {1: 18, 2: 18, 3: 18, 4: 17, 5: 17}  # 88 levels, as DeepPHY played
 TARGET_MOCK = 0.1136  # the paper's MOCK success rate on Cut the Rope
+SPIKES = {1: 1, 2: 2, 3: 1, 4: 1, 5: 3}  # spike bars tried per box (in 70 % of the candidates)
+POOL = 4  # candidates kept per level wanted, to choose from
 MOCK_ROLLOUTS = 24
+HOLDOUT_ROLLOUTS = 24  # the fresh MOCK estimate of a chosen candidate, on seeds HOLDOUT_SEED + k
+HOLDOUT_SEED = 1_000_000
+CALIBRATION_ROUNDS = 4
 MAX_MOCK = 0.6  # candidates MOCK solves more often than this are too easy to keep
 WAIT = CutRopeAction(name="sleep", seconds=5.0)  # ten of these is the longest an agent can wait
 PLAN_SLEEP_SHARE = 0.4
@@ -191,7 +199,7 @@ def candidate(box: int, k: int) -> dict | None:
             break
     if world.state.status != "eaten":
         return None
-    add_spikes(data, {1: 1, 2: 1, 3: 1, 4: 1, 5: 2}[box] if rng.random() < 0.7 else 0, trace, rng)
+    add_spikes(data, SPIKES[box] if rng.random() < 0.7 else 0, trace, rng)
     level = Level.model_validate(data)
     if waits_to_win(level):
         return None
@@ -206,17 +214,17 @@ def candidate(box: int, k: int) -> dict | None:
 
 
 # ---- the task set ----------------------------------------------------------------------------------------------------
-def choose(pool: dict[int, list[dict]]) -> list[dict]:
+def choose(pool: dict[int, list[dict]], target: float) -> dict[int, list[dict]]:
     """Per box the first candidates (by k) kept, swapping in easier or harder ones until the mean MOCK rate is near
-    the target; deterministic."""
+    `target`; deterministic."""
     chosen = {b: sorted(pool[b], key=lambda c: c["k"])[: BOX_SIZES[b]] for b in BOX_SIZES}
     spare = {b: sorted(pool[b], key=lambda c: c["k"])[BOX_SIZES[b]:] for b in BOX_SIZES}
     total = sum(BOX_SIZES.values())
     for _ in range(400):
         mean = sum(c["mock"] for b in chosen for c in chosen[b]) / total
-        if abs(mean - TARGET_MOCK) < 0.005:
+        if abs(mean - target) < 0.005:
             break
-        too_easy = mean > TARGET_MOCK
+        too_easy = mean > target
         best = None
         for b in BOX_SIZES:
             if not spare[b]:
@@ -233,24 +241,42 @@ def choose(pool: dict[int, list[dict]]) -> list[dict]:
         spare[b].remove(inn)
         chosen[b].append(inn)
         spare[b].append(out)
+    return chosen
+
+
+def calibrated_choice(pool: dict[int, list[dict]], holdout: Callable[[dict], float]) -> tuple[list[dict], float]:
+    """`choose`, with its target shifted until a fresh MOCK estimate of the chosen set (independent rollouts, which
+    the choice never saw) is near the paper's rate: choosing on a noisy estimate makes the chosen set look easier
+    for MOCK than it is. Returns the levels, renamed `box<b>-<nn>`, and that fresh estimate."""
+    target, total = TARGET_MOCK, sum(BOX_SIZES.values())
+    for _ in range(CALIBRATION_ROUNDS):
+        chosen = choose(pool, target)
+        fresh = sum(holdout(c) for b in chosen for c in chosen[b]) / total
+        print(f"target {target:.3f} on the choice estimate gives {fresh:.3f} on fresh rollouts", flush=True)
+        if abs(fresh - TARGET_MOCK) < 0.01:
+            break
+        target = max(0.0, target + TARGET_MOCK - fresh)
     result = []
     for b in BOX_SIZES:
         for n, c in enumerate(sorted(chosen[b], key=lambda c: c["k"]), 1):
             result.append({**c, "level": {**c["level"], "id": f"box{b}-{n:02d}"}})
-    return result
+    return result, fresh
 
 
 def build(cache: Path, seeds: range | None, max_candidates: int) -> TaskSet | None:
-    done = {}
+    done, fresh = {}, {}
     if cache.exists():
         for line in cache.read_text().splitlines():
             row = json.loads(line)
-            done[(row["box"], row["k"])] = row
+            if "holdout" in row:
+                fresh[(row["box"], row["k"])] = row["holdout"]
+            else:
+                done[(row["box"], row["k"])] = row
     pool: dict[int, list[dict]] = {b: [] for b in BOX_SIZES}
     with cache.open("a") as out:
         for box in BOX_SIZES:
             for k in seeds if seeds is not None else range(max_candidates):
-                if seeds is None and len(pool[box]) >= 3 * BOX_SIZES[box]:
+                if seeds is None and len(pool[box]) >= POOL * BOX_SIZES[box]:
                     break  # enough to choose from
                 if (box, k) not in done:
                     found = candidate(box, k)
@@ -260,13 +286,22 @@ def build(cache: Path, seeds: range | None, max_candidates: int) -> TaskSet | No
                 if done[(box, k)]["kept"] is not None:
                     pool[box].append(done[(box, k)]["kept"])
             print(f"box {box}: {len(pool[box])} candidates kept", flush=True)
-    if seeds is not None:
-        return None
-    chosen = choose(pool)
+        if seeds is not None:
+            return None
+
+        def holdout(c: dict) -> float:
+            key = (c["box"], c["k"])
+            if key not in fresh:
+                level = Level.model_validate(c["level"])
+                fresh[key] = mock_success_rate(level, HOLDOUT_ROLLOUTS, seed=HOLDOUT_SEED + c["k"])
+                out.write(json.dumps({"box": c["box"], "k": c["k"], "holdout": fresh[key]}) + "\n")
+                out.flush()
+            return fresh[key]
+
+        chosen, rate = calibrated_choice(pool, holdout)
     levels = [Level.model_validate(c["level"]) for c in chosen]
     solutions = [Solution(level_id=c["level"]["id"], actions=c["solution"]) for c in chosen]
-    mean = sum(c["mock"] for c in chosen) / len(chosen)
-    print(f"{len(levels)} levels, expected MOCK success rate {mean:.3f} (target {TARGET_MOCK})")
+    print(f"{len(levels)} levels, MOCK success rate on fresh rollouts {rate:.3f} (target {TARGET_MOCK})")
     return TaskSet(levels=levels, solutions=solutions)
 
 
@@ -274,7 +309,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="candidate cache (JSON lines), resumable")
     parser.add_argument("--seeds", help="A:B: only make candidates A..B-1 of every box into the cache (parallel runs)")
-    parser.add_argument("--max-candidates", type=int, default=400, help="candidates tried per box at most")
+    parser.add_argument("--max-candidates", type=int, default=800, help="candidates tried per box at most")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / TASK_FILE)
     args = parser.parse_args()
     seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None

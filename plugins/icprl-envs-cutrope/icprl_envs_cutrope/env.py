@@ -111,7 +111,7 @@ class CutRopeEnv(PhysicsEnv):
             terminated=state.status != "running",
             keyframes=[shots.get(i, final) for i in wanted],
             events=list(world.events),
-            info={"time": state.time, "status": state.status},
+            info={"time": round(state.time, 4), "status": state.status},
         )
 
     def _scene_view(self) -> SceneView | None:
