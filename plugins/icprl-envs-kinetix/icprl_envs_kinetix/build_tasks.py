@@ -27,8 +27,8 @@ from icprl_envs_kinetix.tasks import OWN_DATA
 SEED = 20260213
 RANDOM_ROLLOUTS = 12
 MAX_RANDOM_RATE = 0.6
-PER_TEMPLATE = {"test": 11}
-MAX_TRIES = 60  # candidates drawn per template and split before giving up on it
+PER_TEMPLATE = {"test": 11, "train": 3}
+MAX_TRIES = 150  # candidates drawn per template and split before giving up on it
 FLOOR_TOP = 0.4
 FIXED, DYNAMIC = True, False
 NONE, GREEN, BLUE, RED = 0, 1, 2, 3
@@ -333,7 +333,8 @@ def build(templates: list[str] | None = None, cache: Path | None = None, log: Ca
             entry = json.loads(line)
             tried[entry["key"]] = entry["record"]
     tasks = []
-    for t_index, name in enumerate(templates or list(TEMPLATES)):
+    for name in templates or list(TEMPLATES):
+        t_index = list(TEMPLATES).index(name)  # seeds depend on the template, not on which ones this run builds
         size, make = TEMPLATES[name]
         for s_index, (split, wanted) in enumerate(PER_TEMPLATE.items()):
             kept = 0

@@ -3,7 +3,8 @@
 The official levels are read as data from the installed `kinetix-env` distribution's files (found through its
 metadata, without importing it, since it pulls JAX), or from a folder holding `s/`, `m/`, `l/` level files.
 Task ids are `<size>/<name>`: `s/h0_weak_thrust` for official levels, `s/thrust_hop_003` for the project's own.
-Each split has a fixed order that interleaves sizes round-robin, so the first N tasks cover s, m and l evenly.
+Each split has a fixed order that interleaves sizes, and inside a size templates, round-robin, so the first N tasks
+cover them evenly.
 """
 
 from __future__ import annotations
@@ -42,13 +43,22 @@ class OwnTaskFile(BaseModel):
     tasks: list[OwnTask]
 
 
-def interleave(ids: list[str]) -> list[str]:
-    """Round-robin over sizes (s, m, l), each size in its own order."""
-    by_size = [[i for i in ids if i.split("/", 1)[0] == size] for size in SIZES]
+def round_robin(groups: list[list[str]]) -> list[str]:
+    """The first of every group, then the second of every group, and so on."""
     out: list[str] = []
-    for k in range(max((len(group) for group in by_size), default=0)):
-        out.extend(group[k] for group in by_size if k < len(group))
+    for k in range(max((len(group) for group in groups), default=0)):
+        out.extend(group[k] for group in groups if k < len(group))
     return out
+
+
+def interleave(ids: list[str], template_of: dict[str, str] | None = None) -> list[str]:
+    """Round-robin over sizes (s, m, l); inside a size, round-robin over templates when there are any."""
+    by_size = []
+    for size in SIZES:
+        members = [i for i in ids if i.split("/", 1)[0] == size]
+        templates = list(dict.fromkeys((template_of or {}).get(i, "") for i in members))
+        by_size.append(round_robin([[i for i in members if (template_of or {}).get(i, "") == t] for t in templates]))
+    return round_robin(by_size)
 
 
 def official_level_dir() -> Path | None:
@@ -96,7 +106,7 @@ class OwnLevels:
         ids = [t.task_id for t in self.file.tasks if t.split == split]
         if not ids:
             raise KeyError(f"unknown split {split!r}; splits: {sorted({t.split for t in self.file.tasks})}")
-        return interleave(ids)
+        return interleave(ids, {t.task_id: t.template for t in self.file.tasks})
 
     def level(self, task_id: str) -> Level:
         if task_id not in self.tasks:

@@ -1,0 +1,61 @@
+"""Speed of the pymunk Kinetix world: environment steps per second on one core, without rendering, over the 74
+official levels (random actions held for 16 steps, as DeepPHY drives it), per size. Baseline: real Kinetix on one
+core of this machine, about 650 steps/s in a Python loop of its jitted step and 2,500 when the whole episode is one
+compiled scan (the reference README); target >= 5,000 on small and medium levels.
+
+    python benchmarks/kinetix_speed.py [--level-dir PATH] [--episodes 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from collections import defaultdict
+
+import numpy as np
+
+from icprl_envs_kinetix.codec import codec_for_level
+from icprl_envs_kinetix.physics import EVENT_NONE, MOTOR_VALUES, KinetixWorld
+from icprl_envs_kinetix.tasks import OfficialLevels, official_level_dir
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--level-dir", "--wheel", dest="level_dir")
+    parser.add_argument("--episodes", type=int, default=3)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    levels = OfficialLevels(args.level_dir or official_level_dir())
+    steps, seconds = defaultdict(int), defaultdict(float)
+    for index, task_id in enumerate(levels.task_ids("test")):
+        level = levels.level(task_id)
+        codec = codec_for_level(level)
+        rng = np.random.default_rng(index)
+        for _ in range(args.episodes):
+            plan = [codec.sample(rng) for _ in range(16)]
+            started = time.perf_counter()
+            world = KinetixWorld(level)  # setup counted, as in the reference trial
+            done = False
+            for action in plan:
+                motors = tuple(MOTOR_VALUES[v] for v in action.motors)
+                thrusters = tuple(float(v) for v in action.thrusters)
+                for _ in range(16):
+                    steps[task_id[0]] += 1
+                    if world.step(motors, thrusters) != EVENT_NONE:
+                        done = True
+                        break
+                if done:
+                    break
+            seconds[task_id[0]] += time.perf_counter() - started
+    print("environment steps per second, one core, no rendering (official levels, random actions):")
+    for size in ("s", "m", "l"):
+        print(f"  {size}: {steps[size] / seconds[size]:8.0f} steps/s over {steps[size]} steps  (target >= 5,000 on s, m)")
+    total = sum(steps.values()) / sum(seconds.values())
+    print(f"  all: {total:8.0f} steps/s; baseline real Kinetix one core: ~650 (Python loop of jitted step), "
+          "~2,500 (one compiled scan)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""KinetixEnv: gymnasium's checker, the protocol, invalid actions, keyframes, snapshots, the own task set."""
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import icprl_core
+from icprl_envs_kinetix.codec import codec_for_level
+from icprl_envs_kinetix.env import KinetixEnv
+from icprl_envs_kinetix.physics import EVENT_GOAL
+from icprl_envs_kinetix.solver import replay
+from icprl_envs_kinetix.tasks import OwnLevels
+
+
+@pytest.fixture(scope="module")
+def env():
+    return KinetixEnv()
+
+
+def test_check_env_passes(env):
+    check_env(env, skip_render_check=False)
+
+
+def test_registered_name_and_gym_id_build_the_env():
+    import gymnasium
+
+    assert isinstance(icprl_core.make("kinetix").unwrapped, KinetixEnv)
+    assert isinstance(gymnasium.make("icprl/Kinetix-v0", render_mode="rgb_array").unwrapped, KinetixEnv)
+
+
+def test_protocol_is_deepphys(env):
+    p = env.protocol
+    assert (p.horizon, p.max_attempts, p.max_steps_per_attempt, p.default_strategy) == ("multi_step", 1, 16, "lcb")
+    assert "$state" in p.prompts.vla_template and "$action" in p.prompts.wm_template
+
+
+def test_order_interleaves_sizes(env):
+    ids = env.task_ids("test")
+    assert len(ids) >= 74 and len(set(ids)) == len(ids)
+    assert [i.split("/")[0] for i in ids[:3]] == ["s", "m", "l"]
+
+
+def test_invalid_action_uses_the_step_and_the_world_runs_on(env):
+    env.reset(options={"task_id": env.task_ids()[0]})
+    obs, reward, terminated, truncated, info = env.step("[9, 9, 9, 9, 9, 9, 9]")
+    assert not info["valid"] and "expected" in info["error"]
+    assert env.env_step == 16 and reward == 0.0
+    assert obs["image"].shape == (320, 320, 3)
+
+
+def test_recorded_solution_solves_through_the_env_with_keyframes(env):
+    task = OwnLevels().file.tasks[0]
+    env.reset(options={"task_id": task.task_id})
+    for vector in task.solution:
+        obs, reward, terminated, truncated, info = env.step(list(vector))
+        assert info["valid"]
+        assert len(info["keyframes"]) == 5 and info["keyframes"][0].shape == (320, 320, 3)
+    assert terminated and reward == 1.0 and info["solved"] and info["progress"] > 0
+    assert info["env_step"] == task.solution_steps
+    assert any("solved" in e for e in info["events"])
+
+
+def test_snapshot_restore_is_exact(env):
+    task = OwnLevels().file.tasks[1]
+    env.reset(options={"task_id": task.task_id})
+    env.step("[" + ", ".join("1" for _ in range(env.codec.length)) + "]")
+    snap = env.snapshot()
+    env.step(env.codec.format(env.codec.actions()[-1]))
+    after = env.world.poses()
+    env.restore(snap)
+    env.step(env.codec.format(env.codec.actions()[-1]))
+    assert env.world.poses() == after
+
+
+def test_every_own_level_is_solved_by_its_recorded_solution_and_not_by_doing_nothing():
+    levels = OwnLevels()
+    for task in levels.file.tasks:
+        codec = codec_for_level(task.level)
+        result = replay(task.level, [codec.from_vector(v) for v in task.solution])
+        assert (result.event, result.env_step) == (EVENT_GOAL, task.solution_steps), task.task_id
+        assert replay(task.level, []).event != EVENT_GOAL, task.task_id
+
+
+def test_unknown_task_and_task_set_fail_clearly(env):
+    with pytest.raises(KeyError, match="unknown Kinetix task"):
+        env.reset(options={"task_id": "s/nope"})
+    with pytest.raises(ValueError, match="task_set"):
+        KinetixEnv(task_set="mystery")
+
+
+def test_official_levels_load_and_bind_like_kinetix(level_dir):
+    env = KinetixEnv(level_dir=level_dir)
+    ids = env.task_ids()
+    assert len(ids) == 74 and ids[0] == "s/h0_weak_thrust"
+    env.reset(options={"task_id": "m/h7_car_flip"})
+    assert (env.codec.motor_slots, env.codec.thruster_slots) == ((0,), (0, 1))
+    env.reset(options={"task_id": "s/h8_unicycle_balance"})
+    assert env.codec.motor_slots == (1,)
+    assert env.codec.deepphy_counts == (1, 0)
+
+
+def test_official_reference_rollouts_replay(level_dir):
+    """A few real-Kinetix rollouts from the reference data: the same outcome and about the same end step."""
+    import json
+    from pathlib import Path
+
+    path = Path("/work/shared/reference/kinetix/random_rollouts_dev.json")
+    if not path.exists():
+        pytest.skip("reference rollouts not present")
+    reference = {f"{e['size']}/{e['name']}": e for e in json.loads(path.read_text())["levels"]}
+    env = KinetixEnv(level_dir=level_dir, record_keyframes=False)
+    for task_id in ("s/h0_weak_thrust", "s/h2_one_wheel_car", "s/h5_rotate_fall"):
+        for rollout in reference[task_id]["rollouts"][:5]:
+            env.reset(options={"task_id": task_id})
+            for vector in rollout["actions"]:
+                _, _, terminated, truncated, info = env.step({"motors": vector[:4], "thrusters": vector[4:]})
+                if terminated or truncated:
+                    break
+            assert info["solved"] == rollout["success"], (task_id, rollout["seq_id"])
+            assert abs(info["env_step"] - rollout["done_env_step"]) <= 8, (task_id, rollout["seq_id"])
+
+
+def test_mock_answers_are_valid_actions(env):
+    rng = np.random.default_rng(0)
+    for task_id in env.task_ids()[:6]:
+        env.reset(options={"task_id": task_id})
+        assert env.codec.parse(env.codec.mock(rng, [])) is not None
+
