@@ -29,7 +29,7 @@ from icprl_envs_phyre.phyre.templates import TEMPLATES
 SEED = 2024
 TASKS_PER_TEMPLATE = 100
 MAX_CANDIDATES = 400
-GIVE_UP_AFTER = 40  # candidates without a single kept task: the template's layouts are not solvable
+GIVE_UP_AFTER = 25  # candidates without a single kept task: the template's layouts are not solvable
 DISCRETE_SAMPLE = 128
 CONTINUOUS = 16
 VALID_SHARE = 0.6  # share of the 512 discrete actions that are valid in a typical scene
@@ -82,7 +82,7 @@ def judge(template_id: str, candidate: int, params: dict) -> dict:
 def build_template(template_id: str, work: Path, wanted: int = TASKS_PER_TEMPLATE) -> tuple[str, int, int]:
     """Extend the template's shard until it holds `wanted` tasks or its candidates run out; (id, kept, looked at)."""
     shard = work / f"{template_id}.jsonl"
-    done = [json.loads(line) for line in shard.read_text().splitlines()] if shard.exists() else []
+    done = _read_shard(shard)
     kept = sum("task" in r for r in done)
     start = len(done)
     with shard.open("a") as out:
@@ -99,13 +99,31 @@ def build_template(template_id: str, work: Path, wanted: int = TASKS_PER_TEMPLAT
     return template_id, kept, len(done)
 
 
+def _read_shard(shard: Path) -> list[dict]:
+    """The complete records of a shard; a last line cut short by an interrupted run is dropped from the file."""
+    if not shard.exists():
+        return []
+    lines = shard.read_text().splitlines()
+    records = []
+    for line in lines:
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+    if len(records) < len(lines) or not shard.read_text().endswith("\n"):
+        shard.write_text("".join(json.dumps(r) + "\n" for r in records))
+    return records
+
+
 def pack(work: Path, target: Path = PACKAGE_DATA) -> int:
     """Write the kept tasks of every shard, numbered per template in candidate order, to the package data file."""
     tasks = []
     for shard in sorted(work.glob("*.jsonl")):
-        kept = [json.loads(line)["task"] for line in shard.read_text().splitlines() if '"task"' in line]
-        for index, task in enumerate(kept[:TASKS_PER_TEMPLATE]):
-            tasks.append({**task, "task_id": f"{task['template']}:{index:03d}"})
+        kept = [record for record in _read_shard(shard) if "task" in record]
+        for index, record in enumerate(kept[:TASKS_PER_TEMPLATE]):
+            task = record["task"]
+            stats = {"discrete": record["discrete"], "continuous": record["continuous"]}
+            tasks.append({**task, "task_id": f"{task['template']}:{index:03d}", "stats": stats})
     target.parent.mkdir(parents=True, exist_ok=True)
     with gzip.GzipFile(target, "wb", mtime=0) as fh:
         fh.write(json.dumps(tasks, separators=(",", ":")).encode())

@@ -79,7 +79,8 @@ def split_ids(tasks: list[Task] | tuple[Task, ...], split: str, fold: int = 0) -
         return _round_robin([sorted(by_template[t]) for t in templates])
     rng = np.random.default_rng([SPLIT_SEED, fold])
     order = [templates[i] for i in np.random.default_rng(SPLIT_SEED).permutation(len(templates))]
-    cross = set(order[fold * CROSS_TEMPLATES : (fold + 1) * CROSS_TEMPLATES]) if len(templates) > CROSS_TEMPLATES else set()
+    first = (fold * CROSS_TEMPLATES) % max(len(order), 1)
+    cross = set((order + order)[first : first + min(CROSS_TEMPLATES, len(order))])
     within, train, cross_ids, test = [], [], [], []
     for template in templates:
         ids = sorted(by_template[template])

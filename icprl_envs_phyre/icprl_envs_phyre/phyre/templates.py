@@ -156,10 +156,10 @@ def _t07(gx, funnel_y, angle, pad_x):
 
 # 00008: a ball rolls down a staircase of shelves; land it in the purple jar.
 def _t08(top, drop, jx, side):
-    steps = [bar(18 + 51.2 * i, top - drop * i, 36, -5 * side) for i in range(5)]
+    steps = [bar(24 + 44 * i, top - drop * i, 48, -5 * side) for i in range(4)]
     target = jar(jx, 0, 96, 0, "purple", dynamic=False)
-    green = ball(18, top + 15, 13, "green")
-    if top - drop * 4 < 110:
+    green = ball(12, top + 15, 13, "green")
+    if top - drop * 3 < 110:
         return None
     return [*steps, target, green], green, target
 
@@ -175,14 +175,12 @@ def _t09(sx, sy, edge, length, ceiling):
     return [shelf, green, purple, bar(128, ceiling, 256)], green, purple
 
 
-# 00010: a ball sits in a jar held on a ramp by a stopper; spill it onto the purple bar below.
+# 00010: a ball rests near the edge of a high shelf; send it over onto the purple bar below.
 def _t10(edge, shelf_y, pad_angle, pad_y):
     shelf = bar(60, shelf_y, 120)
-    jx = 120 - edge
-    holder = jar(jx, shelf_y + T / 2, 48)
-    green = ball(jx, shelf_y + T / 2 + 0.12 * 48 + 8.5, 17, "green")
+    green = ball(120 - edge, shelf_y + T / 2 + 8.5, 17, "green")
     purple = bar(200, pad_y, 110, -pad_angle, "purple")
-    return [purple, shelf, holder, green], green, purple
+    return [purple, shelf, green], green, purple
 
 
 # 00011: a ball falls onto a long ramp that sends it the wrong way; reach the small purple bar.
@@ -201,7 +199,7 @@ def _t12(gx, pad_x, rows, shift):
     for r in range(rows):
         y = 190 - r * 40
         offset = (r % 2) * 16 + shift
-        pegs += [ball(x + offset, y, 11, "black", dynamic=False) for x in range(8, 256, 32)]
+        pegs += [ball(x + offset, y, 8, "black", dynamic=False) for x in range(8, 256, 40)]
     green = ball(gx, 235, 25, "green")
     pad = corner_pad(pad_x)
     return [green, *pegs, pad], green, pad
@@ -213,11 +211,10 @@ def _t13(gx, exit_x, gap, pad_x):
         return None
     pegs = []
     for i in range(9):
-        dy = 14 * i
-        pegs.append(ball(exit_x - gap / 2 - 12 * (8 - i), 70 + dy * 0 + 12 * (8 - i), 13, "black", False))
+        pegs.append(ball(exit_x - gap / 2 - 12 * (8 - i), 70 + 12 * (8 - i), 13, "black", False))
         pegs.append(ball(exit_x + gap / 2 + 12 * (8 - i), 70 + 12 * (8 - i), 13, "black", False))
     green = ball(gx, 230, 25, "green")
-    pad = corner_pad(pad_x)
+    pad = corner_pad(pad_x, 100)
     return [green, *pegs, pad], green, pad
 
 
@@ -227,7 +224,7 @@ def _t14(gx, gap, post_h, curtain_x):
     if not 20 < gx < curtain_x - 30:
         return None
     green = ball(gx, T + 9.5, 19, "green")
-    post = bar(gx - 14, T + post_h / 2, post_h, 90)
+    post = bar(gx - 25, T + post_h / 2, post_h, 90)
     curtain = bar(curtain_x, gap + curtain_len / 2, curtain_len, 90)
     purple = bar((256 + curtain_x) / 2, FLOOR_Y, 256 - curtain_x, 0, "purple")
     return [green, post, curtain, bar(curtain_x / 2, FLOOR_Y, curtain_x), purple], green, purple
@@ -249,7 +246,7 @@ def _t16(sy, angle, pad_x, gd):
     green = ball(float(stopper_x - gd / 2 - 4), float(stopper_y - 8 + T / 2 + gd / 2 + 3), gd, "green")
     pad = bar((256 + pad_x) / 2, FLOOR_Y, 256 - pad_x, 0, "purple")
     floor = bar(pad_x / 2, FLOOR_Y, pad_x)
-    return [floor, pad, shelf, bar(float(stopper_x), float(stopper_y - 4), 8, 90), green], green, pad
+    return [floor, pad, shelf, bar(float(stopper_x), float(stopper_y - 6), 4, 90), green], green, pad
 
 
 # 00017: a ball balances on a standing bar under a ceiling; bring the ball down to the purple floor.
@@ -265,8 +262,8 @@ def _t17(x, length, gd, corner):
 
 # 00018: the blue ball sits in a jar on the floor; bring the green ball from its high shelf into the jar.
 def _t18(jx, shelf_y, side, distance):
-    holder = jar(jx, 0, 56)
-    blue = ball(jx, 0.12 * 56 + 9.5, 19, "blue")
+    holder = jar(jx, 0, 72)
+    blue = ball(jx, 0.12 * 72 + 8, 16, "blue")
     gx = jx + side * distance
     if not 35 < gx < 221:
         return None
@@ -321,20 +318,22 @@ def _t22(jx, shelf_y, shelf_x, gd):
 def _t23(left_y, right_y, gx, tilt):
     left = bar(60, left_y, 100)
     green = ball(gx, left_y + T / 2 + 9.75, 19.5, "green")
-    if not 20 <= left_y - right_y <= 70:
+    if left_y - right_y < 75:
         return None
-    right = bar(190, right_y, 90, tilt)
-    holder = jar(190, right_y + T / 2 + 1, 80)
-    blue = ball(190, right_y + T + 1 + 0.12 * 80 + 10.5, 21, "blue")
+    right = bar(150, right_y, 90, tilt)
+    holder = jar(150, right_y + T / 2 + 1, 80)
+    blue = ball(150, right_y + T + 1 + 0.12 * 80 + 10.5, 21, "blue")
     return [left, green, right, holder, blue], green, blue
 
 
-# 00024: a gray ball plugs the gap between two shelves; the green ball above must reach the purple floor.
+# 00024: a gray ball plugs the gap between two short shelves sloping away from it; the green ball drops onto the
+# plug and balances there; it must reach the purple floor.
 def _t24(gap_x, shelf_y, plug, gap, shelf):
     if gap >= plug - 4:
         return None
-    shelves = [bar(gap_x - gap / 2 - shelf / 2, shelf_y, shelf), bar(gap_x + gap / 2 + shelf / 2, shelf_y, shelf)]
-    plug_y = shelf_y + T / 2 + np.sqrt((plug / 2) ** 2 - (gap / 2) ** 2)
+    shelves = [bar(gap_x - gap / 2 - shelf / 2, shelf_y, shelf, 8), bar(gap_x + gap / 2 + shelf / 2, shelf_y, shelf, -8)]
+    inner_y = shelf_y + shelf / 2 * np.sin(np.radians(8)) + 1.0  # the shelves' raised inner ends, and a margin
+    plug_y = inner_y + T / 2 + np.sqrt((plug / 2) ** 2 - (gap / 2) ** 2)
     gray = ball(gap_x, float(plug_y), plug)
     green = ball(gap_x, 217, 25, "green")
     purple = bar(128, FLOOR_Y, 256, 0, "purple")
@@ -359,27 +358,27 @@ TEMPLATES = {
                                  "gx": _span(60, 96, 5), "jx": _span(170, 220, 5)}),
         Template("00007", _t07, {"gx": _span(120, 160, 9), "funnel_y": _span(180, 215, 6), "angle": (20, 24, 28),
                                  "pad_x": (26, 230)}),
-        Template("00008", _t08, {"top": _span(190, 215, 6), "drop": _span(18, 30, 5), "jx": _span(120, 200, 8),
+        Template("00008", _t08, {"top": _span(190, 215, 6), "drop": _span(18, 30, 5), "jx": _span(160, 224, 17),
                                  "side": (1,)}),
         Template("00009", _t09, {"sx": _span(80, 176, 7), "sy": _span(70, 140, 6), "edge": (-24, -16, -8, 8, 16, 24),
                                  "length": (51, 64, 77), "ceiling": (206, 222, 238)}),
-        Template("00010", _t10, {"edge": (16, 20, 24, 28), "shelf_y": _span(120, 180, 7), "pad_angle": (4, 8, 12),
+        Template("00010", _t10, {"edge": (10, 16, 22, 28), "shelf_y": _span(120, 180, 7), "pad_angle": (4, 8, 12),
                                  "pad_y": _span(40, 90, 6)}),
-        Template("00011", _t11, {"gx": _span(40, 150, 8), "ramp_y": _span(120, 180, 7), "angle": (-19, -15, 15, 19),
+        Template("00011", _t11, {"gx": _span(120, 170, 8), "ramp_y": _span(120, 180, 7), "angle": (-19, -15, 15, 19),
                                  "pad_y": _span(60, 110, 6)}),
         Template("00012", _t12, {"gx": _span(30, 226, 10), "pad_x": (40, 216), "rows": (3, 4),
                                  "shift": (0, 8)}),
-        Template("00013", _t13, {"gx": _span(40, 216, 8), "exit_x": _span(70, 186, 6), "gap": (20, 26, 32),
+        Template("00013", _t13, {"gx": _span(40, 216, 8), "exit_x": _span(100, 156, 6), "gap": (28, 32, 36),
                                  "pad_x": (40, 216)}),
         Template("00014", _t14, {"gx": _span(25, 90, 6), "gap": _span(30, 60, 5), "post_h": (30, 36, 42, 48),
                                  "curtain_x": _span(120, 150, 4)}),
         Template("00015", _t15, {"cx": _span(40, 216, 12), "cy": _span(80, 180, 9), "width": (24, 32, 40)}),
-        Template("00016", _t16, {"sy": _span(80, 160, 6), "angle": (4, 8, 12), "pad_x": _span(150, 210, 10),
+        Template("00016", _t16, {"sy": _span(80, 160, 6), "angle": (4, 8, 12), "pad_x": _span(100, 140, 9),
                                  "gd": (11, 13, 15)}),
         Template("00017", _t17, {"x": _span(40, 216, 12), "length": _span(80, 130, 6), "gd": (39, 45, 52, 58, 65),
                                  "corner": (14, 28, 42)}),
-        Template("00018", _t18, {"jx": _span(40, 216, 8), "shelf_y": _span(100, 200, 5), "side": (-1, 1),
-                                 "distance": (50, 60, 70, 80)}),
+        Template("00018", _t18, {"jx": _span(40, 216, 8), "shelf_y": _span(80, 160, 5), "side": (-1, 1),
+                                 "distance": (40, 50, 60, 70)}),
         Template("00019", _t19, {"x": _span(30, 226, 10), "slot_x": _span(30, 226, 10), "width": (26, 38, 51),
                                  "gap": (20, 40, 60)}),
         Template("00020", _t20, {"angle": (28, 36, 45), "channel_x": _span(130, 160, 4), "gx": _span(80, 140, 7),
@@ -388,7 +387,7 @@ TEMPLATES = {
                                  "deflector": _span(60, 140, 5)}),
         Template("00022", _t22, {"jx": _span(110, 146, 5), "shelf_y": _span(80, 150, 6), "shelf_x": _span(60, 196, 7),
                                  "gd": (11, 14, 17)}),
-        Template("00023", _t23, {"left_y": _span(60, 150, 6), "right_y": _span(5, 90, 6), "gx": _span(30, 90, 5),
+        Template("00023", _t23, {"left_y": _span(120, 180, 6), "right_y": _span(5, 50, 6), "gx": _span(30, 90, 5),
                                  "tilt": (2, 5, 7)}),
         Template("00024", _t24, {"gap_x": _span(70, 186, 8), "shelf_y": _span(60, 160, 6), "plug": (25, 29, 33),
                                  "gap": (16, 20, 24), "shelf": (30, 40, 50)}),
