@@ -21,8 +21,10 @@ import click
               help="How long the first request of a batch waits for others.")
 @click.option("--max-new-tokens", type=click.IntRange(min=1), default=512, show_default=True,
               help="Cap on each request's max_tokens.")
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="CPU threads for torch (default: torch's choice; 1 is fastest on a busy machine).")
 def serve(model_path: Path, port: int, name: str | None, device: str, dtype: str, max_batch: int,
-          batch_wait_ms: float, max_new_tokens: int) -> None:
+          batch_wait_ms: float, max_new_tokens: int, threads: int | None) -> None:
     """Serve a local VLM through the OpenAI chat-completions API on 127.0.0.1 (reach it from another machine
     through an SSH tunnel)."""
     try:
@@ -32,6 +34,11 @@ def serve(model_path: Path, port: int, name: str | None, device: str, dtype: str
             f"icprl serve needs the transformers backend ({exc}); install icprl-models-openai[server]"
         ) from None
     from icprl_models_openai.server import ChatServer
+
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
     model = ChatModel(str(model_path), device=device, dtype=dtype)
