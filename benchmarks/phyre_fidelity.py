@@ -31,7 +31,7 @@ def main() -> None:
     raw = [r for r in raw if not wanted or r["template"] in wanted]
     tasks = parse_tasks(raw)
     counts: dict[str, dict[str, list[int]]] = defaultdict(lambda: {"stable": [0, 0], "unstable": [0, 0]})
-    start, sims = time.perf_counter(), 0
+    start, sims = time.process_time(), 0
     for item, task in zip(raw, tasks):
         simulator = TaskSimulator(task)
         for kind in ("stable", "unstable"):
@@ -40,7 +40,7 @@ def main() -> None:
                 sims += 1
                 counts[task.template][kind][0] += int(outcome.solved)
                 counts[task.template][kind][1] += 1
-    elapsed = time.perf_counter() - start
+    elapsed = time.process_time() - start
     print(f"{'template':>8} {'stable solved':>16} {'unstable solved':>18}")
     total = {"stable": [0, 0], "unstable": [0, 0]}
     for template in sorted(counts):
@@ -51,7 +51,7 @@ def main() -> None:
         print(f"{template:>8} {_rate(row['stable']):>16} {_rate(row['unstable']):>18}")
     print(f"{'all':>8} {_rate(total['stable']):>16} {_rate(total['unstable']):>18}")
     print(f"baseline (PHYRE on its own solutions): 100% / 100%; targets >= 99% stable, >= 95% unstable")
-    print(f"{sims} simulations in {elapsed:.1f} s ({sims / elapsed:.0f}/s, one core)")
+    print(f"{sims} simulations in {elapsed:.1f} s ({sims / elapsed:.0f}/s of CPU time, one core)")
 
 
 def _rate(pair: list[int]) -> str:

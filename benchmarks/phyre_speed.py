@@ -1,5 +1,6 @@
 """Speed of the `phyre` simulator: complete simulations per second on one core, random valid actions, no rendering.
 
+Times are this process's CPU time (the machine is shared, so wall time would measure the neighbours).
 Baseline: a bare Box2D loop that builds the same world (same bodies, same ball) and steps it exactly as many steps as
 our run took, with no goal test, no early-stop test and no action checks. Targets: >= 300 simulations/s and at most
 1.5x the bare loop's time.
@@ -60,13 +61,13 @@ def main() -> None:
             if simulator.is_valid(action):
                 plan.append((simulator, action))
                 drawn += 1
-    start = time.perf_counter()
+    start = time.process_time()
     runs = [(sim, sim.evaluate(action)) for sim, action in plan]
-    ours = time.perf_counter() - start
-    start = time.perf_counter()
+    ours = time.process_time() - start
+    start = time.process_time()
     for sim, outcome in runs:
         bare_run(sim, outcome.ball, outcome.result.steps)
-    bare = time.perf_counter() - start
+    bare = time.process_time() - start
     n = len(runs)
     steps = sum(o.result.steps for _, o in runs)
     print(f"{n} complete simulations over {len(chosen)} reference dev scenes, {steps / n:.0f} steps on average")

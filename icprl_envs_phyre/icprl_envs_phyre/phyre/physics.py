@@ -31,6 +31,10 @@ MAX_STEPS = 1000
 SUCCESS_STEPS = 180
 BALL_TOUCH_SLACK_PX = 0.1  # two goal balls touch when centre distance < r_a + r_b + 0.1 px
 SLEEP_CHECK_EVERY = 10  # steps between all-asleep checks; the outcome does not depend on it
+# Tags on fixtures (read by the filter) and bodies (read when walking the goal body's contacts): comparing small ints
+# is much cheaper than comparing Box2D's Python proxies.
+GOAL_A, GOAL_B, OTHER = 1, 2, 4
+GOAL_PAIR = GOAL_A + GOAL_B
 
 
 def to_metres(value: float) -> float:
@@ -66,21 +70,21 @@ class GoalPairWatch(Box2D.b2ContactFilter):
 
     def __init__(self) -> None:
         super().__init__()
-        self.goal_a = self.goal_b = None
         self.armed = False
 
     def ShouldCollide(self, fixture_a, fixture_b):  # noqa: N802 (Box2D's name)
         if not self.armed:
-            a, b = fixture_a.body, fixture_b.body
-            self.armed = (a == self.goal_a and b == self.goal_b) or (a == self.goal_b and b == self.goal_a)
+            self.armed = fixture_a.userData + fixture_b.userData == GOAL_PAIR
         return True
+
 
 
 class CompiledScene:
     """A scene's Box2D body and fixture definitions, built once per task and reused for every simulation of it."""
 
     def __init__(self, scene: SceneSpec, goal: Goal) -> None:
-        self.bodies = [self._definitions(body) for body in scene.bodies]
+        tags = [GOAL_A if i == goal.body_a else GOAL_B if i == goal.body_b else OTHER for i in range(len(scene.bodies))]
+        self.bodies = [self._definitions(body, tag) for body, tag in zip(scene.bodies, tags)]
         spec_a, spec_b = scene.bodies[goal.body_a], scene.bodies[goal.body_b]
         self.goal = goal
         self.ball_pair_reach: float | None = None
@@ -89,13 +93,14 @@ class CompiledScene:
             self.ball_pair_reach = to_metres(reach_px)
 
     @staticmethod
-    def _definitions(spec: Body) -> tuple[Box2D.b2BodyDef, list[Box2D.b2FixtureDef]]:
+    def _definitions(spec: Body, tag: int) -> tuple[Box2D.b2BodyDef, list[Box2D.b2FixtureDef]]:
         body_def = Box2D.b2BodyDef(
             type=Box2D.b2_dynamicBody if spec.dynamic else Box2D.b2_staticBody,
             position=(to_metres(spec.position[0]), to_metres(spec.position[1])),
             angle=float(np.float32(spec.angle)),
             linearDamping=LINEAR_DAMPING,
             angularDamping=ANGULAR_DAMPING,
+            userData=tag,
         )
         fixtures = []
         for shape in spec.shapes:
@@ -103,12 +108,14 @@ class CompiledScene:
                 b2shape = Box2D.b2CircleShape(radius=to_metres(shape.circle.radius))
             else:
                 b2shape = Box2D.b2PolygonShape(vertices=[(to_metres(x), to_metres(y)) for x, y in shape.polygon])
-            fixtures.append(_fixture(b2shape, DENSITY if spec.dynamic else 0.0))
+            fixtures.append(_fixture(b2shape, DENSITY if spec.dynamic else 0.0, tag))
         return body_def, fixtures
 
 
-def _fixture(shape: Box2D.b2Shape, density: float) -> Box2D.b2FixtureDef:
-    return Box2D.b2FixtureDef(shape=shape, density=density, friction=FRICTION, restitution=RESTITUTION)
+def _fixture(shape: Box2D.b2Shape, density: float, tag: int) -> Box2D.b2FixtureDef:
+    return Box2D.b2FixtureDef(
+        shape=shape, density=density, friction=FRICTION, restitution=RESTITUTION, userData=tag
+    )
 
 
 class PhyreWorld:
@@ -130,14 +137,14 @@ class PhyreWorld:
                     position=(to_metres(ball.x), to_metres(ball.y)),
                     linearDamping=LINEAR_DAMPING,
                     angularDamping=ANGULAR_DAMPING,
+                    userData=OTHER,
                 )
             )
-            body.CreateFixture(_fixture(Box2D.b2CircleShape(radius=to_metres(ball.radius)), DENSITY))
+            body.CreateFixture(_fixture(Box2D.b2CircleShape(radius=to_metres(ball.radius)), DENSITY, OTHER))
             self.bodies.append(body)
         self.dynamic = [b for b in self.bodies if b.type == Box2D.b2_dynamicBody]
         self.goal_a, self.goal_b = self.bodies[compiled.goal.body_a], self.bodies[compiled.goal.body_b]
         self.ball_pair_reach = compiled.ball_pair_reach
-        self.watch.goal_a, self.watch.goal_b = self.goal_a, self.goal_b
 
     def goal_holds(self) -> bool:
         """PHYRE's "touching": a touching Box2D contact between the goal bodies (distance test for two balls).
@@ -147,10 +154,9 @@ class PhyreWorld:
         """
         if not self.watch.armed:
             return False
-        other = self.goal_b
         shared, touching = False, False
         for edge in self.goal_a.contacts:
-            if edge.other == other:
+            if edge.other.userData == GOAL_B:
                 shared = True
                 touching = touching or edge.contact.touching
         if not shared:
