@@ -27,21 +27,24 @@ def main() -> None:
     task_set = read_task_set()
     solutions = {s.level_id: s.actions for s in task_set.solutions}
     codec = CutRopeCodec()
-    simulated = wall = 0.0
+    simulated = wall = cpu = 0.0
     bodies = []
     for level in task_set.levels[: args.levels]:
         for actions in (solutions[level.id], []):  # the solution, and waiting alone
             world = CutRopeWorld(level)
             bodies.append(len(world.space.bodies))
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             for text in actions:
                 step_world(world, codec.parse(text))
             if world.state.status == "running":
                 world.run(TAIL)
             wall += time.perf_counter() - start
+            cpu += time.process_time() - start_cpu
             simulated += world.state.time
     print(f"levels: {min(args.levels, len(task_set.levels))}, bodies per world: {min(bodies)}-{max(bodies)}")
     print(f"simulated {simulated:.1f} s in {wall:.2f} s wall: {simulated / wall:.0f} simulated s per wall s")
+    print(f"({cpu:.2f} s of this process's CPU time: {simulated / cpu:.0f} simulated s per CPU s; the two differ when"
+          " the core is shared)")
     print("baseline: the real game in DeepPHY runs in real time, 1 simulated s per wall s")
 
 

@@ -247,7 +247,7 @@ def choose(pool: dict[int, list[dict]], target: float) -> dict[int, list[dict]]:
 def calibrated_choice(pool: dict[int, list[dict]], holdout: Callable[[dict], float]) -> tuple[list[dict], float]:
     """`choose`, with its target shifted until a fresh MOCK estimate of the chosen set (independent rollouts, which
     the choice never saw) is near the paper's rate: choosing on a noisy estimate makes the chosen set look easier
-    for MOCK than it is. Returns the levels, renamed `box<b>-<nn>`, and that fresh estimate."""
+    for MOCK than it is. Returns the levels, renamed `box<b>-<nn>` in order of rising difficulty, and that estimate."""
     target, total = TARGET_MOCK, sum(BOX_SIZES.values())
     for _ in range(CALIBRATION_ROUNDS):
         chosen = choose(pool, target)
@@ -257,8 +257,9 @@ def calibrated_choice(pool: dict[int, list[dict]], holdout: Callable[[dict], flo
             break
         target = max(0.0, target + TARGET_MOCK - fresh)
     result = []
-    for b in BOX_SIZES:
-        for n, c in enumerate(sorted(chosen[b], key=lambda c: c["k"]), 1):
+    for b in BOX_SIZES:  # inside a box, difficulty rises: MOCK's fresh success rate falls, solutions get longer
+        ranked = sorted(chosen[b], key=lambda c: (-holdout(c), len(c["solution"]), c["k"]))
+        for n, c in enumerate(ranked, 1):
             result.append({**c, "level": {**c["level"], "id": f"box{b}-{n:02d}"}})
     return result, fresh
 
