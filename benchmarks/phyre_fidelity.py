@@ -50,7 +50,7 @@ def main() -> None:
             total[kind][1] += row[kind][1]
         print(f"{template:>8} {_rate(row['stable']):>16} {_rate(row['unstable']):>18}")
     print(f"{'all':>8} {_rate(total['stable']):>16} {_rate(total['unstable']):>18}")
-    print(f"baseline (PHYRE on its own solutions): 100% / 100%; targets >= 99% stable, >= 95% unstable")
+    print("baseline (PHYRE on its own solutions): 100% / 100%; targets >= 99% stable, >= 95% unstable")
     print(f"{sims} simulations in {elapsed:.1f} s ({sims / elapsed:.0f}/s of CPU time, one core)")
 
 

@@ -38,7 +38,8 @@ def main() -> None:
             if not simulator.evaluate(tuple(action)).solved:
                 problems.append(f"{task.task_id}: recorded solution {action} does not solve")
     stats = _pooled_stats()
-    print(f"{'template':>8} {'tasks':>5} {'solutions':>9} {'discrete share':>14} {'random-valid ours':>17} {'PHYRE':>7}")
+    header = ("template", "tasks", "solutions", "discrete share", "random-valid ours", "PHYRE")
+    print(" ".join(f"{h:>{w}}" for h, w in zip(header, (8, 5, 9, 14, 17, 7))))
     for template in sorted(per_template):
         row, s = per_template[template], stats.get(template, {})
         share = s["d_solved"] / s["d_sampled"] if s.get("d_sampled") else float("nan")

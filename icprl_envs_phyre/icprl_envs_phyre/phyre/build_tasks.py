@@ -8,7 +8,8 @@ A candidate task is kept when (1) it does not solve without the ball, (2) one of
 (found by `solver.scan_discrete`, whose solutions are recorded), and (3) its estimated discrete solve share is at most
 `EASY_FACTOR` times what PHYRE's template rate predicts (reference README table), so no template is far easier than
 PHYRE's. Each kept task also records PHYRE's random-valid solve rate over `CONTINUOUS` continuous actions, so the
-template's rate can be compared with PHYRE's. A template stops after `MAX_CANDIDATES` candidates, or after `GIVE_UP_AFTER` when none was kept.
+template's rate can be compared with PHYRE's. A template stops after `MAX_CANDIDATES` candidates, or after
+`GIVE_UP_AFTER` when none was kept.
 """
 
 from __future__ import annotations

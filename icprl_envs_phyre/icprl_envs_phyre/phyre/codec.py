@@ -2,8 +2,8 @@
 
 Cells are the 8×8 grid of the annotated image, numbered 1–64 row-major from the top left; radii 1–8. DeepPHY's
 conversion (SPEC §6): cell N → the centre of that cell in PHYRE's normalized coordinates with y flipped (cell 1 →
-(0.0625, 0.9375)); radius R → r = 0.0625 + (R − 1)/7 · 0.9375, linear from 0.0625 to 1. Model text is untrusted: it is
-matched against a small grammar and validated, never evaluated.
+(0.0625, 0.9375)); radius R → r = 0.0625 + (R − 1)/7 · 0.9375, linear from 0.0625 to 1. Model text is untrusted:
+it is matched against a small grammar and validated, never evaluated.
 """
 
 from __future__ import annotations
@@ -103,7 +103,7 @@ class PhyreCodec:
         return [CellAction(cell=c, radius=r) for c, r in itertools.product(range(1, CELLS + 1), range(1, RADII + 1))]
 
     def neighbors(self, action: Action, j: int, rng: np.random.Generator) -> list[PhyreAction]:
-        """B_δ(a): the cell moved one step in each of 4 directions × radius −1, 0, +1 (up to 12; fewer at the edges)."""
+        """B_δ(a): the cell moved one step in 4 directions × radius −1, 0, +1 (12, fewer at the grid's edges)."""
         if isinstance(action, CellAction):
             row, col = divmod(action.cell - 1, GRID)
             found = [

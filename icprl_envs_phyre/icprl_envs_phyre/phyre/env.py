@@ -7,7 +7,6 @@ schema (`ball_tasks_dev.json.gz`: PHYRE's official scenes). Splits follow `tasks
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -102,7 +101,9 @@ class PhyreEnv(PhysicsEnv):
                 render_scene(self.task.scene, size, result.poses[i], ball) for i in keyframe_indices(len(result.poses))
             ]
         info = {"simulation_steps": result.steps, "ball": {"x": ball.x, "y": ball.y, "radius": ball.radius}}
-        return StepOutcome(solved=result.solved, progress=float(result.solved), keyframes=keyframes, events=events, info=info)
+        return StepOutcome(
+            solved=result.solved, progress=float(result.solved), keyframes=keyframes, events=events, info=info
+        )
 
     def _render_raw(self) -> np.ndarray:
         """The task's initial scene: every attempt starts from it (the keyframes show what an action did)."""

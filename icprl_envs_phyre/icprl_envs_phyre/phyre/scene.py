@@ -130,7 +130,9 @@ class OcclusionTest:
     def __init__(self, scene: SceneSpec) -> None:
         self.polygons = [(i, poly) for i, body in enumerate(scene.bodies) for poly in body.world_polygons()]
         # A bounding circle per polygon rejects most far-away shapes without the exact test.
-        self.bounds = np.array([[*poly.mean(axis=0), np.max(np.hypot(*(poly - poly.mean(axis=0)).T))] for _, poly in self.polygons]).reshape(-1, 3)
+        centres = [poly.mean(axis=0) for _, poly in self.polygons]
+        reach = [np.max(np.hypot(*(poly - c).T)) for (_, poly), c in zip(self.polygons, centres)]
+        self.bounds = np.array([[*c, r] for c, r in zip(centres, reach)]).reshape(-1, 3)
         self.circles = [
             (i, np.asarray(body.position, dtype=np.float64), r)
             for i, body in enumerate(scene.bodies)

@@ -60,7 +60,3 @@ class TaskSimulator:
         result = simulate(self.compiled, ball, record_poses)
         return Evaluation(True, result.solved, None, ball, result)
 
-
-def evaluate(task: Task, action: tuple[float, float, float] | None, record_poses: bool = False) -> Evaluation:
-    """One-off `TaskSimulator(task).evaluate(action)`."""
-    return TaskSimulator(task).evaluate(action, record_poses)

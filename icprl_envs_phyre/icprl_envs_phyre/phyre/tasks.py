@@ -2,7 +2,8 @@
 
 Splits (SPEC §5, §6), per fold F: `cross-test` holds 5 whole templates (fold F holds templates 5F..5F+4 in a seeded
 permutation), `within-test` 20% of the tasks of every template (seeded per fold), `test` their union, each task once
-(DeepPHY ran the two setups separately, so 100 tasks appear in both), `train` the rest. Every split's order interleaves templates round-robin, so its first N tasks cover them evenly.
+(DeepPHY ran the two setups separately, so 100 tasks appear in both), `train` the rest. Every split's order
+interleaves templates round-robin, so its first N tasks cover them evenly.
 """
 
 from __future__ import annotations

@@ -331,7 +331,8 @@ def _t23(left_y, right_y, gx, tilt):
 def _t24(gap_x, shelf_y, plug, gap, shelf):
     if gap >= plug - 4:
         return None
-    shelves = [bar(gap_x - gap / 2 - shelf / 2, shelf_y, shelf, 8), bar(gap_x + gap / 2 + shelf / 2, shelf_y, shelf, -8)]
+    offset = gap / 2 + shelf / 2
+    shelves = [bar(gap_x - offset, shelf_y, shelf, 8), bar(gap_x + offset, shelf_y, shelf, -8)]
     inner_y = shelf_y + shelf / 2 * np.sin(np.radians(8)) + 1.0  # the shelves' raised inner ends, and a margin
     plug_y = inner_y + T / 2 + np.sqrt((plug / 2) ** 2 - (gap / 2) ** 2)
     gray = ball(gap_x, float(plug_y), plug)
