@@ -26,8 +26,8 @@ from icprl_envs_kinetix.tasks import OWN_DATA
 
 SEED = 20260213
 RANDOM_ROLLOUTS = 12
-MAX_RANDOM_RATE = 0.6
-PER_TEMPLATE = {"test": 11, "train": 3}
+MAX_RANDOM_RATE = 0.5
+PER_TEMPLATE = {"test": 12, "train": 3}
 MAX_TRIES = 150  # candidates drawn per template and split before giving up on it
 FLOOR_TOP = 0.4
 FIXED, DYNAMIC = True, False
@@ -350,7 +350,7 @@ def build(templates: list[str] | None = None, cache: Path | None = None, log: Ca
                         with cache.open("a") as handle:
                             handle.write(json.dumps({"key": key, "record": tried[key]}) + "\n")
                 record = tried[key]
-                if record is None:
+                if record is None or record["random_success_rate"] > MAX_RANDOM_RATE:  # a cache from a looser run
                     continue
                 kept += 1
                 task_id = f"{size}/{name}_{'' if split == 'test' else 'train_'}{kept:02d}"
