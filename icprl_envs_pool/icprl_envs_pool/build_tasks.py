@@ -44,8 +44,11 @@ def main(argv: list[str] | None = None) -> None:
     games = _read(args.out)
     for g in range(args.start, min(args.stop if args.stop is not None else args.games, args.games)):
         balls = seeded_rack(g)
-        if g in games and play(balls, games[g]["solution"], codec)[0]:
-            continue  # kept: its recorded solution still wins under the current physics
+        if g in games:
+            won, used = play(balls, games[g]["solution"], codec)
+            if won:  # kept: its recorded solution still wins under the current physics (cut where it wins)
+                games[g]["solution"] = games[g]["solution"][:used]
+                continue
         solution = solve(balls, SOLVER_SEED + g, codec)
         if solution is None:
             print(f"game-{g}: no solution found, left out", flush=True)

@@ -49,7 +49,7 @@ def render_table(phys: Physics, balls: dict[str, tuple[float, float]], size: tup
         x, y = px(cx, cy)
         draw.ellipse([x - r * scale, y - r * scale, x + r * scale, y + r * scale], fill=POCKET)
         if labels:
-            draw.text((x - 6, y - 5), pid, fill=(230, 230, 230), font=_font())
+            draw.text((min(max(x - 6, 1), w - 14), min(max(y - 5, 1), h - 12)), pid, fill=(230, 230, 230), font=_font())
     for p1, p2 in zip(tab.linear_p1, tab.linear_p2):
         draw.line([px(*p1), px(*p2)], fill=(20, 80, 40), width=2)
     if aim and aim[0] in balls and aim[1] in balls:
