@@ -5,9 +5,10 @@
 Deterministic and seeded: candidate k of box b is built from `numpy.random.default_rng([SEED, b, k])` alone, so the
 candidates can be made in any order, in parallel (`--seeds`), and resumed from the cache (one JSON line each).
 A candidate is made constructively: a random layout, a random play of it, and Om Nom put where that play takes the
-candy after its last action. It is kept when waiting alone never feeds Om Nom, the project's solver finds a solution
-that replays, and DeepPHY's MOCK agent's success rate on it is measured. The 88 are then chosen per box so that a
-fresh MOCK estimate of the chosen set is near the paper's 11.36 % (`calibrated_choice`).
+candy after its last action. It is kept when waiting alone never feeds Om Nom and DeepPHY's MOCK agent solves it at
+most MAX_MOCK of the time. The 88 are then chosen per box so that a fresh MOCK estimate of the chosen set is near the
+paper's 11.36 % (`calibrated_choice`); the project's solver runs on each chosen one, and one that it cannot solve
+within its budget is replaced. Every budget is a count, never a time, so the result does not depend on the machine.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ POOL = 4  # candidates kept per level wanted, to choose from
 MOCK_ROLLOUTS = 24
 HOLDOUT_ROLLOUTS = 24  # the fresh MOCK estimate of a chosen candidate, on seeds HOLDOUT_SEED + k
 HOLDOUT_SEED = 1_000_000
-CALIBRATION_ROUNDS = 4
+CALIBRATION_ROUNDS = 12
 MAX_MOCK = 0.6  # candidates MOCK solves more often than this are too easy to keep
 WAIT = CutRopeAction(name="sleep", seconds=5.0)  # ten of these is the longest an agent can wait
 PLAN_SLEEP_SHARE = 0.4
@@ -173,11 +174,11 @@ def mock_success_rate(level: Level, rollouts: int, seed: int) -> float:
 
 def waits_to_win(level: Level) -> bool:
     """True when waiting alone (ten of the longest sleeps) feeds Om Nom."""
-    return replay(level, [WAIT] * MAX_STEPS).world.state.status == "eaten"
+    return replay(level, [WAIT] * MAX_STEPS).state.status == "eaten"
 
 
 def candidate(box: int, k: int) -> dict | None:
-    """Candidate k of box `box` with its solution and MOCK rate, or None when it is rejected."""
+    """Candidate k of box `box` with its MOCK rate, or None when it is rejected (the solver runs on chosen ones)."""
     rng = np.random.default_rng([SEED, box, k])
     data = layout(box, rng)
     data.update(id=f"cand-{box}-{k}", box=box, om_nom={"x": -300, "y": -300})
@@ -206,11 +207,17 @@ def candidate(box: int, k: int) -> dict | None:
     mock = mock_success_rate(level, MOCK_ROLLOUTS, seed=k)
     if mock > MAX_MOCK:
         return None
+    return {"box": box, "k": k, "level": data, "mock": mock}
+
+
+def solution_of(c: dict) -> list[str] | None:
+    """The solver's solution of a candidate (canonical texts), when it finds one that replays."""
+    level = Level.model_validate(c["level"])
     solution = solve(level)
-    if solution is None or replay(level, solution).world.state.status != "eaten":
+    if solution is None or replay(level, solution).state.status != "eaten":
         return None
     codec = codec_for(CutRopeWorld(level))
-    return {"box": box, "k": k, "level": data, "mock": mock, "solution": [codec.format(a) for a in solution]}
+    return [codec.format(a) for a in solution]
 
 
 # ---- the task set ----------------------------------------------------------------------------------------------------
@@ -244,66 +251,81 @@ def choose(pool: dict[int, list[dict]], target: float) -> dict[int, list[dict]]:
     return chosen
 
 
-def calibrated_choice(pool: dict[int, list[dict]], holdout: Callable[[dict], float]) -> tuple[list[dict], float]:
-    """`choose`, with its target shifted until a fresh MOCK estimate of the chosen set (independent rollouts, which
-    the choice never saw) is near the paper's rate: choosing on a noisy estimate makes the chosen set look easier
-    for MOCK than it is. Returns the levels, renamed `box<b>-<nn>` in order of rising difficulty, and that estimate."""
-    target, total = TARGET_MOCK, sum(BOX_SIZES.values())
+def calibrated_choice(
+    pool: dict[int, list[dict]], solved: Callable[[dict], list[str] | None], holdout: Callable[[dict], float]
+) -> tuple[list[dict], float]:
+    """`choose` among the candidates the solver solves, with its target shifted until a fresh MOCK estimate of the
+    chosen set (independent rollouts, which the choice never saw) is near the paper's rate: choosing on a noisy
+    estimate makes the chosen set look easier for MOCK than it is. Returns the levels with their solutions, renamed
+    `box<b>-<nn>` in order of rising difficulty, and that estimate."""
+    target, total, fresh = TARGET_MOCK, sum(BOX_SIZES.values()), None
+    pool = {b: list(cs) for b, cs in pool.items()}
     for _ in range(CALIBRATION_ROUNDS):
         chosen = choose(pool, target)
+        unsolved = [c for b in chosen for c in chosen[b] if solved(c) is None]
+        if unsolved:  # choose again without them; this round does not count as a calibration
+            for c in unsolved:
+                pool[c["box"]].remove(c)
+            continue
         fresh = sum(holdout(c) for b in chosen for c in chosen[b]) / total
         print(f"target {target:.3f} on the choice estimate gives {fresh:.3f} on fresh rollouts", flush=True)
         if abs(fresh - TARGET_MOCK) < 0.01:
             break
         target = max(0.0, target + TARGET_MOCK - fresh)
+    if fresh is None:
+        raise RuntimeError("the solver left too few candidates to choose from: make more (--max-candidates)")
     result = []
     for b in BOX_SIZES:  # inside a box, difficulty rises: MOCK's fresh success rate falls, solutions get longer
-        ranked = sorted(chosen[b], key=lambda c: (-holdout(c), len(c["solution"]), c["k"]))
+        ranked = sorted(chosen[b], key=lambda c: (-holdout(c), len(solved(c)), c["k"]))
         for n, c in enumerate(ranked, 1):
-            result.append({**c, "level": {**c["level"], "id": f"box{b}-{n:02d}"}})
+            result.append({**c, "solution": solved(c), "level": {**c["level"], "id": f"box{b}-{n:02d}"}})
     return result, fresh
 
 
 def build(cache: Path, seeds: range | None, max_candidates: int) -> TaskSet | None:
-    done, fresh = {}, {}
+    done, solutions, fresh = {}, {}, {}
     if cache.exists():
         for line in cache.read_text().splitlines():
             row = json.loads(line)
+            key = (row["box"], row["k"])
             if "holdout" in row:
-                fresh[(row["box"], row["k"])] = row["holdout"]
+                fresh[key] = row["holdout"]
+            elif "solution" in row:
+                solutions[key] = row["solution"]
             else:
-                done[(row["box"], row["k"])] = row
+                done[key] = row["kept"]
     pool: dict[int, list[dict]] = {b: [] for b in BOX_SIZES}
     with cache.open("a") as out:
+
+        def remember(table: dict, key: tuple, field: str, compute: Callable[[], object]):
+            if key not in table:
+                table[key] = compute()
+                out.write(json.dumps({"box": key[0], "k": key[1], field: table[key]}) + "\n")
+                out.flush()
+            return table[key]
+
         for box in BOX_SIZES:
             for k in seeds if seeds is not None else range(max_candidates):
                 if seeds is None and len(pool[box]) >= POOL * BOX_SIZES[box]:
                     break  # enough to choose from
-                if (box, k) not in done:
-                    found = candidate(box, k)
-                    done[(box, k)] = {"box": box, "k": k, "kept": found}
-                    out.write(json.dumps(done[(box, k)]) + "\n")
-                    out.flush()
-                if done[(box, k)]["kept"] is not None:
-                    pool[box].append(done[(box, k)]["kept"])
+                found = remember(done, (box, k), "kept", lambda: candidate(box, k))
+                if found is not None:
+                    pool[box].append(found)
             print(f"box {box}: {len(pool[box])} candidates kept", flush=True)
         if seeds is not None:
             return None
-
-        def holdout(c: dict) -> float:
-            key = (c["box"], c["k"])
-            if key not in fresh:
-                level = Level.model_validate(c["level"])
-                fresh[key] = mock_success_rate(level, HOLDOUT_ROLLOUTS, seed=HOLDOUT_SEED + c["k"])
-                out.write(json.dumps({"box": c["box"], "k": c["k"], "holdout": fresh[key]}) + "\n")
-                out.flush()
-            return fresh[key]
-
-        chosen, rate = calibrated_choice(pool, holdout)
+        chosen, rate = calibrated_choice(
+            pool,
+            solved=lambda c: remember(solutions, (c["box"], c["k"]), "solution", lambda: solution_of(c)),
+            holdout=lambda c: remember(
+                fresh, (c["box"], c["k"]), "holdout",
+                lambda: mock_success_rate(Level.model_validate(c["level"]), HOLDOUT_ROLLOUTS, HOLDOUT_SEED + c["k"]),
+            ),
+        )
     levels = [Level.model_validate(c["level"]) for c in chosen]
-    solutions = [Solution(level_id=c["level"]["id"], actions=c["solution"]) for c in chosen]
+    solutions_of = [Solution(level_id=c["level"]["id"], actions=c["solution"]) for c in chosen]
     print(f"{len(levels)} levels, MOCK success rate on fresh rollouts {rate:.3f} (target {TARGET_MOCK})")
-    return TaskSet(levels=levels, solutions=solutions)
+    return TaskSet(levels=levels, solutions=solutions_of)
 
 
 def main() -> None:

@@ -6,9 +6,6 @@ the level's start: what the solver returns is what the env will replay.
 
 from __future__ import annotations
 
-import time
-from dataclasses import dataclass
-
 from icprl_envs_cutrope.codec import CutRopeAction, CutRopeCodec
 from icprl_envs_cutrope.levels import Level
 from icprl_envs_cutrope.physics import CutRopeWorld
@@ -18,24 +15,14 @@ BEAM = 6
 STATE_CELL = 6.0  # px: sequences that leave the candy in the same cell with the same objects used are one state
 
 
-@dataclass
-class Rollout:
-    """A replayed sequence: the world after it and how many of its actions ran before the candy was eaten or lost."""
-
-    world: CutRopeWorld
-    steps: int
-
-
-def replay(level: Level, actions: list[CutRopeAction]) -> Rollout:
-    """Simulate `actions` from the level's start (stopping once the candy is eaten or lost)."""
+def replay(level: Level, actions: list[CutRopeAction]) -> CutRopeWorld:
+    """The world after `actions` from the level's start (the rest are skipped once the candy is eaten or lost)."""
     world = CutRopeWorld(level)
-    steps = 0
     for action in actions:
         if world.state.status != "running":
             break
         step_world(world, action)
-        steps += 1
-    return Rollout(world, steps)
+    return world
 
 
 def codec_for(world: CutRopeWorld) -> CutRopeCodec:
@@ -43,20 +30,20 @@ def codec_for(world: CutRopeWorld) -> CutRopeCodec:
     return CutRopeCodec(lambda: scene_view(world))
 
 
-def solve(level: Level, max_sims: int = 400, max_seconds: float = 20.0) -> list[CutRopeAction] | None:
-    """A sequence of at most 10 actions that gets the candy eaten, or None within the budget."""
-    started = time.perf_counter()
+def solve(level: Level, max_sims: int = 400) -> list[CutRopeAction] | None:
+    """A sequence of at most 10 actions that gets the candy eaten, or None within `max_sims` simulated sequences
+    (a count, not a time, so that the answer does not depend on the machine)."""
     beam: list[tuple[CutRopeAction, ...]] = [()]
     sims = 0
     for _depth in range(MAX_STEPS):
         scored: dict[tuple, tuple[float, tuple[CutRopeAction, ...]]] = {}
         for prefix in beam:
-            parent = replay(level, list(prefix)).world
+            parent = replay(level, list(prefix))
             for action in codec_for(parent).actions():
-                if sims >= max_sims or time.perf_counter() - started > max_seconds:
+                if sims >= max_sims:
                     return None
                 sequence = (*prefix, action)
-                world = replay(level, list(sequence)).world
+                world = replay(level, list(sequence))
                 sims += 1
                 if world.state.status == "eaten":
                     return list(sequence)
