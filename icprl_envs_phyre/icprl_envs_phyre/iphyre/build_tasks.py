@@ -6,7 +6,7 @@ Each game is a seeded variant of one of I-PHYRE's 40 concept layouts (the refere
 or not, moved across the screen, and with its gray blocks shifted sideways, so the concept stays and the geometry,
 the timings and the answers change. A variant is kept only if (at DeepPHY's 10 fps and at 60 fps) the empty plan
 fails, every gray block is removed by a click on its centre, nothing starts buried in a block, the project's solver
-finds at least three solutions at 10 fps, and a MOCK agent solves it on 2-90 % of attempts. Bases whose variants never
+finds at least three solutions at 10 fps, and a MOCK agent solves it on 2-40 % of attempts. Bases whose variants never
 qualify (seesaw-like games that 10 fps makes unsolvable) are replaced by a second variant of the next concept of the
 same group. Finished games are cached as JSON, one file each, so a build resumes and can be split with `--only`.
 """
@@ -31,12 +31,11 @@ FPS_SET = (10, 60)
 DEFAULT_FPS = 10
 MIN_SOLUTIONS, SOLUTIONS_KEPT = 3, 5
 SOLVER_TRIES = {10: 3000, 60: 1000}
-MOCK_SAMPLES, MOCK_BAND = 200, (0.02, 0.9)
+MOCK_SAMPLES, MOCK_BAND = 200, (0.02, 0.4)  # the paper's MOCK solves 23 % of I-PHYRE at the first attempt
 MAX_VARIANTS = 12  # variants tried per base before it is given up
 SHIFT_X, SHIFT_Y, GRAY_SHIFT = 60.0, 40.0, 15.0  # px: whole-scene move, and each gray block's sideways move
 MARGIN = 5.0  # px kept free at the screen's sides and top
 BOTTOM_ROOM = 60.0  # px kept under the lowest block, so the floor of a scene stays on screen
-TRAIN_PER_GROUP = 5  # the other 5 of each group are the held-out test games
 
 
 def _bounds(params: GameParams) -> tuple[float, float, float, float]:
@@ -112,7 +111,9 @@ def qualify(name: str, base: Game, params: GameParams, seed: int) -> Game | None
             return None
         if found:
             solutions[str(fps)] = tuple(found)
-    return Game(name=name, group=base.group, concept=base.name, params=params, solutions=solutions)
+    return Game(
+        name=name, group=base.group, concept=base.name, params=params, solutions=solutions, mock_success_rate=rate
+    )
 
 
 def build_game(base: Game, cache: Path, taken: set[str]) -> Game | None:
@@ -166,12 +167,12 @@ def build(reference: Path, cache: Path, only: set[str] | None) -> list[Game]:
 
 
 def task_file(games: list[Game]) -> dict:
-    """The package-data document: games in group order, the first five of each group train, the others test."""
+    """The package-data document: games in group order; in each group, alternately train and test (half each)."""
     splits: dict[str, list[str]] = {"train": [], "test": []}
     for group in GROUPS:
         names = [g.name for g in games if g.group == group]
-        splits["train"] += names[:TRAIN_PER_GROUP]
-        splits["test"] += names[TRAIN_PER_GROUP:]
+        splits["train"] += names[0::2]
+        splits["test"] += names[1::2]
     return {"name": "own", "games": [g.model_dump(mode="json") for g in games], "splits": splits}
 
 

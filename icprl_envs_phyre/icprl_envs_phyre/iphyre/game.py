@@ -91,3 +91,4 @@ class Game(BaseModel):
     concept: str = ""
     params: GameParams
     solutions: dict[str, tuple[tuple[Click, ...], ...]] = Field(default_factory=dict)
+    mock_success_rate: float | None = Field(default=None, ge=0.0, le=1.0)  # share of MOCK plans that solve it, 10 fps
