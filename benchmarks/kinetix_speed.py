@@ -1,7 +1,9 @@
 """Speed of the pymunk Kinetix world: environment steps per second on one core, without rendering, over the 74
 official levels (random actions held for 16 steps, as DeepPHY drives it), per size. Baseline: real Kinetix on one
 core of this machine, about 650 steps/s in a Python loop of its jitted step and 2,500 when the whole episode is one
-compiled scan (the reference README); target >= 5,000 on small and medium levels.
+compiled scan (the reference README); target >= 5,000 on small and medium levels. Steps per CPU second of this
+process (`time.process_time`) are the per-core figure; wall-clock steps per second are printed too, and fall below it
+when other processes share the core.
 
     python benchmarks/kinetix_speed.py [--level-dir PATH] [--episodes 3]
 """
@@ -28,14 +30,14 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     levels = OfficialLevels(args.level_dir or official_level_dir())
-    steps, seconds = defaultdict(int), defaultdict(float)
+    steps, seconds, cpu = defaultdict(int), defaultdict(float), defaultdict(float)
     for index, task_id in enumerate(levels.task_ids("test")):
         level = levels.level(task_id)
         codec = codec_for_level(level)
         rng = np.random.default_rng(index)
         for _ in range(args.episodes):
             plan = [codec.sample(rng) for _ in range(16)]
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.process_time()
             world = KinetixWorld(level)  # setup counted, as in the reference trial
             done = False
             for action in plan:
@@ -49,11 +51,13 @@ def main() -> None:
                 if done:
                     break
             seconds[task_id[0]] += time.perf_counter() - started
+            cpu[task_id[0]] += time.process_time() - started_cpu
     print("environment steps per second, one core, no rendering (official levels, random actions):")
     for size in ("s", "m", "l"):
-        print(f"  {size}: {steps[size] / seconds[size]:8.0f} steps/s over {steps[size]} steps  (target >= 5,000 on s, m)")
-    total = sum(steps.values()) / sum(seconds.values())
-    print(f"  all: {total:8.0f} steps/s; baseline real Kinetix one core: ~650 (Python loop of jitted step), "
+        print(f"  {size}: {steps[size] / cpu[size]:8.0f} steps per CPU second ({steps[size] / seconds[size]:.0f} per wall "
+              f"second) over {steps[size]} steps  (target >= 5,000 on s, m)")
+    total = sum(steps.values()) / sum(cpu.values())
+    print(f"  all: {total:8.0f} steps per CPU second; baseline real Kinetix one core: ~650 (Python loop of jitted step), "
           "~2,500 (one compiled scan)")
 
 

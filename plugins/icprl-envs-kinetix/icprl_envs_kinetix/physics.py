@@ -27,12 +27,18 @@ import math
 from dataclasses import dataclass
 
 import pymunk
+from pymunk._chipmunk import lib as _cp
 
 from icprl_envs_kinetix.level import Level
 
 ROLE_NONE, ROLE_GREEN, ROLE_BLUE, ROLE_RED = 0, 1, 2, 3
 EVENT_NONE, EVENT_GOAL, EVENT_RED = 0, 1, -1
 MOTOR_VALUES = (0.0, 1.0, -1.0)  # Kinetix's MULTI_DISCRETE motor entry: 0 off, 1 forward, 2 reverse
+
+_get_v, _set_v = _cp.cpBodyGetVelocity, _cp.cpBodySetVelocity
+_get_p, _set_p = _cp.cpBodyGetPosition, _cp.cpBodySetPosition
+_get_w, _set_w = _cp.cpBodyGetAngularVelocity, _cp.cpBodySetAngularVelocity
+_get_angle, _set_angle = _cp.cpBodyGetAngle, _cp.cpBodySetAngle
 
 # Collision modes as (category, mask) bit sets: mode 0 meets only mode 2, mode 1 meets 1 and 2, mode 2 meets all.
 _MODE_FILTER = {0: (0b001, 0b100), 1: (0b010, 0b110), 2: (0b100, 0b111)}
@@ -192,6 +198,7 @@ class KinetixWorld:
             for j, rj in enumerate(self.roles)
             if i < j and ri * rj == ROLE_GREEN * ROLE_BLUE
         ]
+        self._dynamic_ptrs = [body._body for body in self._dynamic]
         self.initial_distance = self.goal_distance()
         self.substeps = 0
 
@@ -222,63 +229,67 @@ class KinetixWorld:
         return self._event
 
     def _apply_controls(self, motors: tuple[float, ...], thrusters: tuple[float, ...]) -> None:
+        # chipmunk's C accessors directly: this runs every substep and pymunk's properties dominate its cost
         dt = self.dt
-        kicks: dict[pymunk.Body, list[float]] = {}
+        spin: dict = {}
+        push: dict = {}
         for m in self.motors:
             action = motors[m.binding]
             if action == 0.0:
                 continue
-            wa, wb = m.a.angular_velocity, m.b.angular_velocity
+            pa, pb = m.a._body, m.b._body
+            wa, wb = _get_w(pa), _get_w(pb)
             power = m.impulse
             if m.limits is not None:
-                relative = (m.b.angle + wb * dt) - (m.a.angle + wa * dt) - m.rotation
+                relative = (_get_angle(pb) + wb * dt) - (_get_angle(pa) + wa * dt) - m.rotation
                 lo, hi = m.limits[0] + self.motor_limit, m.limits[1] - self.motor_limit
                 bias = relative - min(max(relative, lo), hi)
                 if bias != 0.0 and math.copysign(1.0, bias) == math.copysign(1.0, action):
                     power *= max(0.0, 1.0 - abs(bias) / self.motor_limit)
             torque = power * math.tanh((wb - wa - m.speed * action) * self.motor_decay)
             if m.inv_ia:
-                kicks.setdefault(m.a, [0.0, 0.0, 0.0])[2] += torque * m.inv_ia
+                spin[pa] = spin.get(pa, 0.0) + torque * m.inv_ia
             if m.inv_ib:
-                kicks.setdefault(m.b, [0.0, 0.0, 0.0])[2] -= torque * m.inv_ib
+                spin[pb] = spin.get(pb, 0.0) - torque * m.inv_ib
         for t in self.thrusters:
             value = thrusters[t.binding]
             if value == 0.0:
                 continue
-            body = t.body
-            angle = body.angle + body.angular_velocity * dt
+            ptr = t.body._body
+            angle = _get_angle(ptr) + _get_w(ptr) * dt
             c, s = math.cos(angle), math.sin(angle)
             ox, oy = c * t.offset[0] - s * t.offset[1], s * t.offset[0] + c * t.offset[1]
             direction = angle + t.rotation
             dx, dy = math.cos(direction), math.sin(direction)
             force = t.impulse * value
-            kick = kicks.setdefault(body, [0.0, 0.0, 0.0])
+            kick = push.setdefault(ptr, [0.0, 0.0])
             kick[0] += t.inv_m * dx * force
             kick[1] += t.inv_m * dy * force
-            kick[2] += t.inv_i * (ox * dy - oy * dx) * force
-        for body, (dvx, dvy, dw) in kicks.items():
-            vx, vy = body.velocity
-            px, py = body.position
-            body.velocity = (vx + dvx, vy + dvy)
-            body.position = (px - dvx * dt, py - dvy * dt)
-            body.angular_velocity += dw
-            body.angle -= dw * dt
+            spin[ptr] = spin.get(ptr, 0.0) + t.inv_i * (ox * dy - oy * dx) * force
+        for ptr, dw in spin.items():
+            _set_w(ptr, _get_w(ptr) + dw)
+            _set_angle(ptr, _get_angle(ptr) - dw * dt)
+        for ptr, (dvx, dvy) in push.items():
+            v, p = _get_v(ptr), _get_p(ptr)
+            _set_v(ptr, (v.x + dvx, v.y + dvy))
+            _set_p(ptr, (p.x - dvx * dt, p.y - dvy * dt))
 
     def _clip_velocities(self) -> None:
         """Kinetix clips velocities after its position update; here the pose is corrected by what was clipped off."""
         cv, cw, dt = self.clip_v, self.clip_w, self.dt
-        for body in self._dynamic:
-            vx, vy = body.velocity
-            if abs(vx) > cv or abs(vy) > cv:
+        for ptr in self._dynamic_ptrs:
+            v = _get_v(ptr)
+            vx, vy = v.x, v.y
+            if vx > cv or vx < -cv or vy > cv or vy < -cv:
                 nx, ny = min(max(vx, -cv), cv), min(max(vy, -cv), cv)
-                body.velocity = (nx, ny)
-                px, py = body.position
-                body.position = (px + (vx - nx) * dt, py + (vy - ny) * dt)
-            w = body.angular_velocity
-            if abs(w) > cw:
+                _set_v(ptr, (nx, ny))
+                p = _get_p(ptr)
+                _set_p(ptr, (p.x + (vx - nx) * dt, p.y + (vy - ny) * dt))
+            w = _get_w(ptr)
+            if w > cw or w < -cw:
                 nw = min(max(w, -cw), cw)
-                body.angular_velocity = nw
-                body.angle += (w - nw) * dt
+                _set_w(ptr, nw)
+                _set_angle(ptr, _get_angle(ptr) + (w - nw) * dt)
 
     # ---- reading the state --------------------------------------------------------------------------------------
     def goal_distance(self) -> float:
