@@ -63,7 +63,8 @@ def decode_image(url: str) -> np.ndarray:
 
 def from_messages(messages: list[dict[str, Any]]) -> Prompt:
     """The prompt that chat messages describe: system messages make the system text, user messages the text and the
-    images. An image's label is the `Image i: label.` text part right before it, as `to_messages` writes it."""
+    images. An image's label is the `Image i: label.` text part right before it, as `to_messages` writes it. Every
+    image is marked `keep`: the sender already chose which to send, and the receiver must not drop any."""
     system: list[str] = []
     texts: list[str] = []
     images: list[PromptImage] = []

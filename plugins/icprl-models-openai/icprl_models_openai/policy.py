@@ -26,8 +26,8 @@ class OpenAIPolicy:
     def __init__(
         self,
         *,
-        temperature: float = 0.7,
-        top_p: float = 0.95,
+        temperature: float | None = 0.7,
+        top_p: float | None = 0.95,
         max_tokens: int | None = 1024,
         max_images: int = 8,
         max_choices: int = 32,
@@ -37,7 +37,7 @@ class OpenAIPolicy:
         if max_choices < 1 or max_images < 1:
             raise ValueError("max_choices and max_images must be at least 1")
         self.client, self.model = connect(**endpoint)
-        self.temperature, self.top_p, self.max_tokens = float(temperature), float(top_p), max_tokens
+        self.temperature, self.top_p, self.max_tokens = temperature, top_p, max_tokens
         self.max_images, self.max_choices = int(max_images), int(max_choices)
         self.extra_body = dict(extra_body or {})
 
@@ -61,14 +61,9 @@ class OpenAIPolicy:
         return answers
 
     def body(self, messages: list[dict[str, Any]], n: int, seed: int) -> dict[str, Any]:
-        body: dict[str, Any] = {
-            "model": self.model,
-            "messages": messages,
-            "n": n,
-            "temperature": self.temperature,
-            "top_p": self.top_p,
-            "seed": seed,
-        }
-        if self.max_tokens is not None:
-            body["max_tokens"] = int(self.max_tokens)
+        """One request; a sampling option set to null is left out (reasoning models refuse temperature and top_p)."""
+        body: dict[str, Any] = {"model": self.model, "messages": messages, "n": n, "seed": seed}
+        for name, value in (("temperature", self.temperature), ("top_p", self.top_p), ("max_tokens", self.max_tokens)):
+            if value is not None:
+                body[name] = int(value) if name == "max_tokens" else float(value)
         return body | self.extra_body

@@ -39,8 +39,15 @@ class ChatGenerator(Protocol):
     """What the server needs of a model (`icprl_models_hf.chat.ChatModel` is one)."""
 
     def generate(
-        self, prompts: list[Prompt], n: int, temperature: float, top_p: float, max_new_tokens: int, seed: int | None = None
-    ) -> list[list[str]]: ...
+        self,
+        prompts: list[Prompt],
+        n: int,
+        temperature: list[float],
+        top_p: float,
+        max_new_tokens: int,
+        seed: int | None = None,
+    ) -> list[list[str]]:
+        """n replies per prompt, each prompt sampled at its own temperature (0 is greedy)."""
 
 
 class ChatRequest(BaseModel):

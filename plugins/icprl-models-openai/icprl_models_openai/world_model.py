@@ -29,18 +29,19 @@ class OpenAIWorldModel:
     def __init__(
         self,
         *,
-        top_p: float = 1.0,
+        top_p: float | None = 1.0,
         max_tokens: int | None = 1024,
         max_images: int = 8,
         json_mode: bool = True,
+        send_temperature: bool = True,
         extra_body: dict[str, Any] | None = None,
         **endpoint: Any,
     ) -> None:
         if max_images < 1:
             raise ValueError("max_images must be at least 1")
         self.client, self.model = connect(**endpoint)
-        self.top_p, self.max_tokens, self.max_images = float(top_p), max_tokens, int(max_images)
-        self.json_mode = bool(json_mode)
+        self.top_p, self.max_tokens, self.max_images = top_p, max_tokens, int(max_images)
+        self.json_mode, self.send_temperature = bool(json_mode), bool(send_temperature)
         self.extra_body = dict(extra_body or {})
         self.predictions = 0
         self.failures = 0
@@ -60,13 +61,17 @@ class OpenAIWorldModel:
         return predictions
 
     def body(self, query: WorldModelQuery) -> dict[str, Any]:
+        """One request at the query's temperature (left out with `send_temperature=false`, for models that refuse
+        it; their spread under `lcb` then comes from their own sampling), top-p and max_tokens left out when null."""
         body: dict[str, Any] = {
             "model": self.model,
             "messages": to_messages(wm_prompt(query).within(self.max_images)),
-            "temperature": float(query.temperature),
-            "top_p": self.top_p,
             "seed": int(query.seed) % SEED_RANGE,
         }
+        if self.send_temperature:
+            body["temperature"] = float(query.temperature)
+        if self.top_p is not None:
+            body["top_p"] = float(self.top_p)
         if self.max_tokens is not None:
             body["max_tokens"] = int(self.max_tokens)
         if self.json_mode:

@@ -102,3 +102,12 @@ def test_an_interrupted_run_resumed_from_the_cache_repeats_no_answered_request(s
     fresh = scripted(reply=lambda body: wrong, port=dying.server_address[1])
     _episodes(OpenAIPolicy(base_url=fresh.url, model="tiny", cache=str(tmp_path)))
     assert fresh.bodies == []  # a finished run repeated costs nothing
+
+
+def test_sampling_options_set_to_null_are_left_out_for_models_that_refuse_them(scripted, toss_request):
+    server = scripted()
+    policy = OpenAIPolicy(base_url=server.url, model="o3", cache=False, temperature=None, top_p=None, max_tokens=None,
+                          extra_body={"max_completion_tokens": 4000})
+    policy.propose([toss_request], 1)
+    (body,) = server.bodies
+    assert not {"temperature", "top_p", "max_tokens"} & set(body) and body["max_completion_tokens"] == 4000

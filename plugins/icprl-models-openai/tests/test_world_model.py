@@ -80,3 +80,10 @@ def test_unusable_replies_are_counted_and_the_batch_goes_on(scripted, toss_reque
     assert (model.predictions, model.failures) == (3, 2)
     assert "response_format" not in server.bodies[0]
     assert "2 unusable replies" in caplog.text
+
+
+def test_the_temperature_can_be_left_out_for_models_that_refuse_it(scripted, toss_request):
+    server = scripted(reply=lambda body: Step(body=completion(['{"prediction": "x", "p_succ": 0.5}'])))
+    OpenAIWorldModel(base_url=server.url, model="o3", cache=False, send_temperature=False, top_p=None).predict(
+        _queries(toss_request, [0.3]))
+    assert not {"temperature", "top_p"} & set(server.bodies[0])
