@@ -113,14 +113,12 @@ class KinetixWorld:
         friction_scale = params.base_friction * math.sqrt(2.0)
 
         self.bodies: list[pymunk.Body | None] = []
-        self.pm_shapes: list[pymunk.Shape | None] = []
         self._dynamic: list[pymunk.Body] = []
         self.roles: list[int] = []
         for index, spec in enumerate(shapes):
             self.roles.append(spec.role if spec.active else ROLE_NONE)
             if not spec.active:
                 self.bodies.append(None)
-                self.pm_shapes.append(None)
                 continue
             if spec.inverse_mass == 0.0:
                 body = pymunk.Body(body_type=pymunk.Body.STATIC)
@@ -147,7 +145,6 @@ class KinetixWorld:
             shape.collision_type = self.roles[index]
             space.add(body, shape)
             self.bodies.append(body)
-            self.pm_shapes.append(shape)
 
         self.motors: list[_Motor] = []
         for joint in joints:
@@ -200,7 +197,6 @@ class KinetixWorld:
         ]
         self._dynamic_ptrs = [body._body for body in self._dynamic]
         self.initial_distance = self.goal_distance()
-        self.substeps = 0
 
     # ---- contact events -----------------------------------------------------------------------------------------
     def _touch_blue(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
@@ -224,7 +220,6 @@ class KinetixWorld:
         self._apply_controls(motors, thrusters)
         self._event = EVENT_NONE
         self.space.step(self.dt)
-        self.substeps += 1
         self._clip_velocities()
         return self._event
 
