@@ -9,3 +9,9 @@ from icprl_core.plugins import lazy
 @hookimpl
 def icprl_register_policies(register):
     register("hf", lazy("icprl_models_hf.policy:HFPolicy"))
+
+
+@hookimpl
+def icprl_register_world_models(register):
+    register("hf", lazy("icprl_models_hf.world_model:HFWorldModel"),
+             trainer=lazy("icprl_models_hf.wm_training:train_world_model"))
