@@ -26,7 +26,7 @@ def _read(path: Path) -> dict[int, dict]:
     return {int(g["game"]): g for g in json.loads(gzip.decompress(path.read_bytes()))["games"]}
 
 
-def _write(path: Path, games: dict[int, dict], total: int) -> None:
+def _write(path: Path, games: dict[int, dict]) -> None:
     ids = [f"game-{g}" for g in sorted(games)]
     doc = {"source": "icprl_envs_pool.build_tasks", "max_shots": 15, "splits": {"test": ids},
            "games": [games[g] for g in sorted(games)]}
@@ -56,8 +56,8 @@ def main(argv: list[str] | None = None) -> None:
         assert play(balls, solution, codec)[0], "a recorded solution must replay"
         games[g] = {"game": g, "task_id": f"game-{g}", "seed": g, "balls": balls, "solution": solution}
         print(f"game-{g}: solved in {len(solution)} shots", flush=True)
-        _write(args.out, games, args.games)
-    _write(args.out, games, args.games)
+        _write(args.out, games)
+    _write(args.out, games)
 
 
 if __name__ == "__main__":

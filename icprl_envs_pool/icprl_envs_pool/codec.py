@@ -135,7 +135,8 @@ class PoolCodec:
     def _grid(self, action: PoolShot) -> tuple[int, int, int]:
         i = self.option_index(action)
         if i is None:  # an explicit shot: the nearest option's cell
-            i = min(range(len(self._options)), key=lambda k: self.distance(self._options[k], action.model_copy(update={"phi": None})))
+            aimless = action.model_copy(update={"phi": None})
+            i = min(range(len(self._options)), key=lambda k: self.distance(self._options[k], aimless))
         return i // 9, (i // 3) % 3, i % 3
 
     def neighbors(self, action: PoolShot, j: int, rng: np.random.Generator) -> list[PoolShot]:

@@ -53,8 +53,8 @@ def free_spot(phys: Physics, balls: dict[str, tuple[float, float]], spot: tuple[
     if fits(spot):
         return spot
     for ring in range(1, 400):
-        cands = [(spot[0] + i * step, spot[1] + j * step) for i in range(-ring, ring + 1) for j in range(-ring, ring + 1)
-                 if max(abs(i), abs(j)) == ring]
+        span = range(-ring, ring + 1)
+        cands = [(spot[0] + i * step, spot[1] + j * step) for i in span for j in span if max(abs(i), abs(j)) == ring]
         cands = sorted((p for p in cands if fits(p)), key=lambda p: (math.dist(p, spot), p))
         if cands:
             return cands[0]
@@ -119,6 +119,8 @@ class PoolEnv(PhysicsEnv):
         before = self.system.positions()
         break_shot = self._steps == 1 and len(before) == 10  # a full rack: the first shot is the break
         target = lowest_ball(before)
+        if target is None:  # a single-shot layout after its ball went down: nothing is left to aim at
+            return StepOutcome(progress=self._progress(), terminated=True, events=["No object ball is left."])
         phi = action.phi if action.phi is not None else aim_at(before[CUE], before[target])
         start = self.system.copy()
         self.system.strike(action.V0, phi, action.a, action.b)
@@ -147,7 +149,8 @@ class PoolEnv(PhysicsEnv):
         outcome = StepOutcome(
             solved=solved,
             progress=self._progress(),
-            terminated=nine,  # the 9 down ends the game (a loss under rules="legal" if the shot was a foul)
+            # the 9 down ends the game (a loss under rules="legal" if the shot was a foul), as does an empty table
+            terminated=nine or lowest_ball(self.system.positions()) is None,
             events=self._describe(shot, target, verdict),
             info=info,
         )

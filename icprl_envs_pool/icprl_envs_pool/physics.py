@@ -88,7 +88,8 @@ def default_physics() -> Physics:
         linear_ids=tuple(lc), linear_names=tuple(c["name"] for c in lc.values()),
         linear_p1=np.array([c["p1"] for c in lc.values()]), linear_p2=np.array([c["p2"] for c in lc.values()]),
         circular_ids=tuple(cc), circular_names=tuple(c["name"] for c in cc.values()),
-        circular_xy=np.array([c["center"] for c in cc.values()]), circular_r=np.array([c["radius"] for c in cc.values()]),
+        circular_xy=np.array([c["center"] for c in cc.values()]),
+        circular_r=np.array([c["radius"] for c in cc.values()]),
     )
     fr = raw["ball_ball_friction"]
     return Physics(
@@ -576,7 +577,8 @@ class BallSystem:
             if len(others):
                 horizon = np.minimum(trans[i], trans[others])
                 horizon = np.where(np.isfinite(horizon), horizon, 60.0)
-                reach = (reach_speed[i] + reach_speed[others]) * horizon + (reach_acc[i] + reach_acc[others]) * horizon**2
+                reach = (reach_speed[i] + reach_speed[others]) * horizon
+                reach += (reach_acc[i] + reach_acc[others]) * horizon**2
                 d = self.r[others] - self.r[i]
                 near = np.hypot(d[:, 0], d[:, 1]) - 2 * R <= reach + 1e-9
                 if near.any():
@@ -641,7 +643,8 @@ class BallSystem:
         if kind == "ball_ball":
             d = self.r[j] - self.r[i]
             n = d / np.linalg.norm(d)
-            self.v[i], self.w[i], self.v[j], self.w[j] = resolve_ball_ball(self.phys, self.v[i], self.w[i], self.v[j], self.w[j], n)
+            after = resolve_ball_ball(self.phys, self.v[i], self.w[i], self.v[j], self.w[j], n)
+            self.v[i], self.w[i], self.v[j], self.w[j] = after
             self._settle_state(i)
             self._settle_state(j)
             result.events.append(Event(now, "ball_ball", self.ids[i], self.ids[j]))

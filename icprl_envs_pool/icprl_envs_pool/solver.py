@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from icprl_envs_pool.codec import PoolCodec
+from icprl_envs_pool.env import aim_at, free_spot
 from icprl_envs_pool.physics import BallSystem, default_physics
 from icprl_envs_pool.rules import CUE, NINE, lowest_ball
 
@@ -14,8 +15,6 @@ MAX_SHOTS = 15
 
 def play(balls: dict[str, tuple[float, float]], shots: list[str], codec: PoolCodec) -> tuple[bool, int]:
     """Replay option texts from a rack under DeepPHY's protocol: (9 pocketed, shots used)."""
-    from icprl_envs_pool.env import aim_at, free_spot
-
     phys = default_physics()
     system = BallSystem(phys, dict(balls))
     for k, text in enumerate(shots, start=1):

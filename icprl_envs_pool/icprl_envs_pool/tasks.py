@@ -102,8 +102,8 @@ def load_task_file(path: str | Path) -> TaskSet:
     path = Path(path)
     data = _read_json(path)
     if "layouts" in data:  # pooltool single shots: cue + ball "1"
-        tasks = [PoolTask(task_id=f"layout-{int(x['layout'])}", balls={"cue": x["cue_xy"], x.get("obj_id", "1"): x["obj_xy"]})
-                 for x in data["layouts"]]
+        tasks = [PoolTask(task_id=f"layout-{int(x['layout'])}",
+                          balls={"cue": x["cue_xy"], str(x.get("obj_id", "1")): x["obj_xy"]}) for x in data["layouts"]]
     elif "games" in data:
         tasks = [PoolTask(task_id=g.get("task_id", f"game-{int(g['game'])}"), balls=g["balls"], seed=g.get("seed"),
                           solution=g.get("solution", [])) for g in data["games"]]
@@ -118,6 +118,6 @@ def load_task_file(path: str | Path) -> TaskSet:
 
 @lru_cache(maxsize=1)
 def default_tasks() -> TaskSet:
-    """The project's 100 seeded games with their recorded solutions (built by `python -m icprl_envs_pool.build_tasks`)."""
+    """The project's 100 seeded games and their recorded solutions (`python -m icprl_envs_pool.build_tasks`)."""
     with resources.as_file(resources.files("icprl_envs_pool").joinpath(GAMES_FILE)) as path:
         return load_task_file(path)

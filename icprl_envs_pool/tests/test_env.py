@@ -173,3 +173,15 @@ def test_annotated_image_differs_and_progress_counts_balls():
     obs = env.observation
     assert obs.image.dtype == np.uint8 and not np.array_equal(obs.image, obs.annotated)
     assert env._progress() == 0.0
+
+
+def test_single_shot_layout_ends_when_its_ball_is_down(tmp_path):
+    layouts = tmp_path / "single_shots_dev.json"
+    layouts.write_text(json.dumps({"layouts": [{"layout": 0, "cue_xy": list(STRAIGHT_IN["cue"]), "obj_id": "1",
+                                                "obj_xy": [0.7, 1.55]}]}))
+    env = PoolEnv(task_file=str(layouts), record_keyframes=False)
+    env.reset(options={"task_id": "layout-0"})
+    _, reward, terminated, _, info = env.step("Speed: Low, Strikespot: Middle Center Spin")
+    assert info["pocketed"] == ["1"] and terminated and reward == 0.0
+    _, _, terminated, _, info = env.step("Speed: Low, Strikespot: Middle Center Spin")
+    assert terminated and info["events"] == ["No object ball is left."]
