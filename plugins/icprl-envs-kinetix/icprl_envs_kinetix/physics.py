@@ -195,7 +195,6 @@ class KinetixWorld:
             for j, rj in enumerate(self.roles)
             if i < j and ri * rj == ROLE_GREEN * ROLE_BLUE
         ]
-        self._dynamic_ptrs = [body._body for body in self._dynamic]
         self.initial_distance = self.goal_distance()
 
     # ---- contact events -----------------------------------------------------------------------------------------
@@ -272,7 +271,8 @@ class KinetixWorld:
     def _clip_velocities(self) -> None:
         """Kinetix clips velocities after its position update; here the pose is corrected by what was clipped off."""
         cv, cw, dt = self.clip_v, self.clip_w, self.dt
-        for ptr in self._dynamic_ptrs:
+        for body in self._dynamic:
+            ptr = body._body  # not kept on the world: cffi pointers cannot be deep-copied (the solver copies worlds)
             v = _get_v(ptr)
             vx, vy = v.x, v.y
             if vx > cv or vx < -cv or vy > cv or vy < -cv:
