@@ -17,8 +17,10 @@ def env():
     return KinetixEnv()
 
 
-def test_check_env_passes(env):
-    check_env(env, skip_render_check=False)
+def test_check_env_passes():
+    import gymnasium
+
+    check_env(gymnasium.make("icprl/Kinetix-v0", render_mode="rgb_array").unwrapped, skip_render_check=False)
 
 
 def test_registered_name_and_gym_id_build_the_env():
@@ -126,3 +128,11 @@ def test_mock_answers_are_valid_actions(env):
         env.reset(options={"task_id": task_id})
         assert env.codec.parse(env.codec.mock(rng, [])) is not None
 
+
+
+def test_annotated_view_labels_motors_and_thrusters(env):
+    task_id = next(t for t in env.task_ids() if t.startswith("m/side_thrusters"))
+    obs, _ = env.reset(options={"task_id": task_id})
+    changed = np.any(obs["annotated"] != obs["image"], axis=2)
+    assert changed.sum() > 100  # two label boxes, T1 and T2
+    assert "T1 fires 1 thruster; T2 fires 1 thruster" in obs["text"]
