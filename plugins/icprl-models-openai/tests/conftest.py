@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))  # the helper module beside this file, under --import-mode=importlib
+sys.path.append(str(Path(__file__).parent))  # the helper module beside this file, under --import-mode=importlib
 try:
     import icprl_testenv  # noqa: F401  (on the path when the whole repository's suite runs)
 except ImportError:
