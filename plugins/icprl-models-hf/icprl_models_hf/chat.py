@@ -111,6 +111,27 @@ class PerRowSampling(LogitsProcessor):
         return torch.where(greedy[:, None], only_best, scaled)
 
 
+class ChoiceConstraint(LogitsProcessor):
+    """Allows only continuations that spell one of the given token sequences (a small action vocabulary)."""
+
+    def __init__(self, choices: Sequence[Sequence[int]], prompt_width: int) -> None:
+        if not choices or any(not c for c in choices):
+            raise ValueError("choices must be non-empty token sequences")
+        self.choices = [tuple(c) for c in choices]
+        self.prompt_width = prompt_width
+
+    def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
+        allowed = torch.zeros_like(scores, dtype=torch.bool)
+        for row, generated in enumerate(input_ids[:, self.prompt_width:].tolist()):
+            at = len(generated)
+            for choice in self.choices:
+                if len(choice) > at and list(choice[:at]) == generated:
+                    allowed[row, choice[at]] = True
+            if not allowed[row].any():  # finished: only the last token of the choice (end-of-turn) again
+                allowed[row, self.choices[0][-1]] = True
+        return scores.masked_fill(~allowed, float("-inf"))
+
+
 @dataclass
 class Encoded:
     """One prompt turned into model inputs: token ids (image tokens expanded) and its images' pixels."""
@@ -211,8 +232,11 @@ class ChatModel:
         max_new_tokens: int,
         seed: int | None = None,
         encoded: Sequence[Encoded] | None = None,
+        choices: Sequence[Sequence[int]] | None = None,
     ) -> list[list[list[int]]]:
-        """n sampled continuations (token ids, without padding or end-of-turn) per prompt, all in one `generate`."""
+        """n sampled continuations (token ids, without padding or end-of-turn) per prompt, all in one `generate`.
+
+        `choices` (token-id sequences, each ending with end-of-turn) restricts every reply to one of them."""
         if not prompts:
             return []
         if n < 1:
@@ -225,12 +249,17 @@ class ChatModel:
         sample = any(t > 0 for t in temperatures)
         copies = n if sample else 1  # greedy rows are identical: decode once, repeat
         per_row = torch.tensor(temperatures, device=self.device).repeat_interleave(copies)
-        sampling = {"do_sample": True, "temperature": 1.0, "top_p": 1.0, "top_k": 0,
-                    "logits_processor": [PerRowSampling(per_row, float(top_p))]} if sample else {"do_sample": False}
+        processors: list[LogitsProcessor] = []
+        if choices is not None:
+            processors.append(ChoiceConstraint(choices, prompt_width=batch["input_ids"].shape[1]))
+        if sample:
+            processors.append(PerRowSampling(per_row, float(top_p)))
+        sampling = {"do_sample": True, "temperature": 1.0, "top_p": 1.0, "top_k": 0} if sample else {"do_sample": False}
         with _seeded(seed, self.device):
             out = self.model.generate(
                 **batch,
                 **sampling,
+                logits_processor=processors or None,
                 max_new_tokens=max_new_tokens,
                 num_return_sequences=copies,
                 pad_token_id=self.tokenizer.pad_token_id,
@@ -253,6 +282,18 @@ class ChatModel:
         """n sampled replies per prompt (batched across prompts); temperature 0 is greedy; a list gives one per prompt."""
         ids = self.generate_ids(prompts, n, temperature, top_p, max_new_tokens, seed)
         return [[self.tokenizer.decode(row, skip_special_tokens=True) for row in rows] for rows in ids]
+
+
+    def save(self, out: pathlib.Path) -> None:
+        """Weights (safetensors) with the tokenizer, image processor and chat template: a folder `ChatModel` loads."""
+        out = pathlib.Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        self.model.save_pretrained(out, safe_serialization=True)
+        self.tokenizer.save_pretrained(out)
+        self.processor.image_processor.save_pretrained(out)
+        template = self.path / "chat_template.jinja"
+        if template.exists() and template.resolve() != (out / "chat_template.jinja").resolve():
+            (out / "chat_template.jinja").write_text(template.read_text())
 
 
 def _until(row: list[int], stops: set[int]) -> list[int]:

@@ -15,3 +15,10 @@ def icprl_register_policies(register):
 def icprl_register_world_models(register):
     register("hf", lazy("icprl_models_hf.world_model:HFWorldModel"),
              trainer=lazy("icprl_models_hf.wm_training:train_world_model"))
+
+
+@hookimpl
+def icprl_register_commands(cli):
+    from icprl_models_hf.cli import train_policy_command
+
+    cli.add_command(train_policy_command)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import pathlib
 import random
-import shutil
 from typing import Any
 
 import numpy as np
@@ -97,7 +96,7 @@ def train_world_model(data: pathlib.Path, out: pathlib.Path, **options: Any) -> 
             correct += sum(int((p > 0.5) == bool(y)) for p, y in zip(p_hat.tolist(), labels))
             history.append({"loss": loss.item(), "bce": bce.item(), "text": text.item()})
     chat.model.eval()
-    _save(chat, out)
+    chat.save(out)
     figures = {
         "examples": len(items),
         "steps": len(history),
@@ -137,14 +136,3 @@ def _step_loss(chat: ChatModel, batch, success_id: int, failure_id: int, lambda_
     labels = torch.tensor([label for _, _, label in batch], device=p_hat.device)
     loss, bce, text = wm_loss(p_hat, labels, torch.stack(nll), lambda_text)
     return loss, bce, text, p_hat.detach()
-
-
-def _save(chat: ChatModel, out: pathlib.Path) -> None:
-    """Weights (safetensors) with the base model's tokenizer, image processor and chat template, loadable offline."""
-    out.mkdir(parents=True, exist_ok=True)
-    chat.model.save_pretrained(out, safe_serialization=True)
-    chat.tokenizer.save_pretrained(out)
-    chat.processor.image_processor.save_pretrained(out)
-    template = chat.path / "chat_template.jinja"
-    if template.exists():
-        shutil.copy(template, out / "chat_template.jinja")

@@ -24,7 +24,7 @@ import torch
 from icprl_core.models import Prediction, WorldModelQuery
 from icprl_core.prompting import wm_prompt
 from icprl_core.seeds import derive_seed
-from icprl_models_hf.chat import ChatModel
+from icprl_models_hf.chat import ChatModel, Encoded
 
 NEUTRAL_P_SUCC = 0.5
 SUCCESS_LABEL, FAILURE_LABEL = "1", "0"
@@ -140,6 +140,16 @@ class HFWorldModel:
             encoded=encoded,
         )
         texts = [self.chat.tokenizer.decode(r[0], skip_special_tokens=True) for r in replies]
+        predictions = self.read_replies(queries, texts, encoded)
+        self.queries += len(queries)
+        self.failures += sum(p.failed for p in predictions)
+        return predictions
+
+    def read_replies(
+        self, queries: Sequence[WorldModelQuery], texts: Sequence[str], encoded: Sequence[Encoded] | None = None
+    ) -> list[Prediction]:
+        """Predictions from the replies to the queries: p̂ read after each usable reply's `"p_succ": ` prefix."""
+        encoded = encoded or [self.chat.encode(wm_prompt(q), reserve=self.max_new_tokens + 1) for q in queries]
         parsed: dict[int, ParsedReply] = {}
         predictions: list[Prediction | None] = [None] * len(queries)
         for i, text in enumerate(texts):
@@ -160,6 +170,4 @@ class HFWorldModel:
         for i, reply in parsed.items():
             if predictions[i] is None:
                 predictions[i] = Prediction(p_succ=reply.written_p_succ, text=reply.prediction)
-        self.queries += len(queries)
-        self.failures += sum(p.failed for p in predictions)  # type: ignore[union-attr]
         return predictions  # type: ignore[return-value]
