@@ -11,7 +11,7 @@ from icprl_core.models import BenchmarkProtocol
 
 from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec, codec_for_level
 from icprl_envs_kinetix.level import Level
-from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NONE, EVENT_RED, MOTOR_VALUES, KinetixWorld
+from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NAN, EVENT_NONE, EVENT_RED, MOTOR_VALUES, KinetixWorld
 from icprl_envs_kinetix.prompts import fill, prompt_pieces
 from icprl_envs_kinetix.render import SceneRenderer
 from icprl_envs_kinetix.tasks import OfficialLevels, OwnLevels, official_level_dir
@@ -19,6 +19,7 @@ from icprl_envs_kinetix.tasks import OfficialLevels, OwnLevels, official_level_d
 MAX_DECISIONS = 16  # DeepPHY: (max_timesteps + 1) // repeat_actions
 REPEAT = 16  # DeepPHY's repeat_actions
 IMAGE_SIZE = 320
+OUTCOMES = {EVENT_GOAL: "success", EVENT_RED: "fail_red", EVENT_NAN: "nan_terminated", EVENT_NONE: "running"}
 
 
 class KinetixEnv(PhysicsEnv):
@@ -105,6 +106,8 @@ class KinetixEnv(PhysicsEnv):
             events.append(f"A green shape touched a blue one at environment step {self.env_step}: solved.")
         elif event == EVENT_RED:
             events.append(f"A green shape touched a red one at environment step {self.env_step}: failed.")
+        elif event != EVENT_NONE:
+            events.append(f"The simulation became numerically invalid at environment step {self.env_step}: failed.")
         keyframes: list[np.ndarray] = []
         if self.record_keyframes:
             # early ends: the 5 frames spread over the steps that ran (the ones not recorded reuse the nearest kept)
@@ -118,7 +121,7 @@ class KinetixEnv(PhysicsEnv):
             terminated=event != EVENT_NONE,
             keyframes=keyframes,
             events=events,
-            info={"env_step": self.env_step, "outcome": {1: "success", -1: "fail_red", 0: "running"}[event]},
+            info={"env_step": self.env_step, "outcome": OUTCOMES[event]},
         )
 
     def _describe(self, action: KinetixAction) -> str:

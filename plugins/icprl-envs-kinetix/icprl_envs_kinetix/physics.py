@@ -32,7 +32,7 @@ from pymunk._chipmunk import lib as _cp
 from icprl_envs_kinetix.level import Level
 
 ROLE_NONE, ROLE_GREEN, ROLE_BLUE, ROLE_RED = 0, 1, 2, 3
-EVENT_NONE, EVENT_GOAL, EVENT_RED = 0, 1, -1
+EVENT_NONE, EVENT_GOAL, EVENT_RED, EVENT_NAN = 0, 1, -1, -2  # Kinetix also ends an episode on NaN state
 MOTOR_VALUES = (0.0, 1.0, -1.0)  # Kinetix's MULTI_DISCRETE motor entry: 0 off, 1 forward, 2 reverse
 
 _get_v, _set_v = _cp.cpBodyGetVelocity, _cp.cpBodySetVelocity
@@ -207,11 +207,16 @@ class KinetixWorld:
 
     # ---- stepping -----------------------------------------------------------------------------------------------
     def step(self, motors: tuple[float, ...], thrusters: tuple[float, ...]) -> int:
-        """One env step: frame-skip substeps; the event of the first substep that had one (else 0)."""
+        """One env step: frame-skip substeps; the event of the first substep that had one, else EVENT_NAN when the
+        state went NaN (Kinetix's other early end), else 0."""
         for _ in range(self.frame_skip):
             event = self.substep(motors, thrusters)
             if event != EVENT_NONE:
                 return event
+        for body in self._dynamic:
+            p = _get_p(body._body)
+            if p.x != p.x or p.y != p.y:
+                return EVENT_NAN
         return EVENT_NONE
 
     def substep(self, motors: tuple[float, ...], thrusters: tuple[float, ...]) -> int:

@@ -7,7 +7,7 @@ from pydantic import ValidationError
 
 from icprl_envs_kinetix.build_tasks import GREEN, LevelBuilder
 from icprl_envs_kinetix.level import Level
-from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NONE, EVENT_RED, KinetixWorld
+from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NAN, EVENT_NONE, EVENT_RED, KinetixWorld
 
 IDLE = ((0.0,) * 4, (0.0,) * 2)
 
@@ -115,3 +115,9 @@ def test_kinetix_vector_objects_are_read():
     assert level.env_state.polygon[0].position == (1.0, 2.0)
     assert level.env_state.polygon[0].vertices[2] == (0.0, 1.0)
     assert math.isclose(level.env_state.gravity[1], -9.81)
+
+
+def test_nan_state_ends_the_episode(blue_drop):
+    world = KinetixWorld(blue_drop)
+    world.bodies[-1].velocity = (math.nan, 0.0)
+    assert world.step(*IDLE) == EVENT_NAN
