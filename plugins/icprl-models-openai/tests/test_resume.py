@@ -13,7 +13,10 @@ import time
 import pytest
 from openai_scripted_server import Step, completion
 
-pytest.importorskip("icprl_envs_phyre", reason="needs an installed env for the bench command")
+from icprl_core.plugins import registry
+
+if "phyre" not in registry().names("environments"):
+    pytest.skip("the bench command needs the phyre env installed (icprl-envs-phyre)", allow_module_level=True)
 TASKS, ATTEMPTS = 3, 3
 WRONG = Step(body=completion(["I do not know."]))  # never parses, so every episode uses all its attempts
 
