@@ -34,12 +34,18 @@ def png_data_url(pixels: np.ndarray) -> str:
     return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
-def to_messages(prompt: Prompt) -> list[dict[str, Any]]:
-    """The chat messages of a prompt: its images, each after its label, then its text."""
+def to_messages(prompt: Prompt, encoded: dict[int, str] | None = None) -> list[dict[str, Any]]:
+    """The chat messages of a prompt: its images, each after its label, then its text.
+
+    `encoded` memoizes data URLs by array identity across the prompts of one batch (the queries of a search decision
+    share their observation); it must not outlive the arrays, so callers keep it for one call only."""
+    encoded = {} if encoded is None else encoded
     parts: list[dict[str, Any]] = []
     for i, image in enumerate(prompt.images):
+        if id(image.pixels) not in encoded:
+            encoded[id(image.pixels)] = png_data_url(image.pixels)
         parts.append({"type": "text", "text": f"Image {i + 1}: {image.label}."})
-        parts.append({"type": "image_url", "image_url": {"url": png_data_url(image.pixels)}})
+        parts.append({"type": "image_url", "image_url": {"url": encoded[id(image.pixels)]}})
     parts.append({"type": "text", "text": prompt.text})
     messages: list[dict[str, Any]] = [{"role": "system", "content": prompt.system}] if prompt.system else []
     messages.append({"role": "user", "content": parts})

@@ -43,8 +43,9 @@ class OpenAIPolicy:
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
         bodies, owners = [], []
+        encoded: dict[int, str] = {}
         for r, request in enumerate(requests):
-            messages = to_messages(vla_prompt(request).within(self.max_images))
+            messages = to_messages(vla_prompt(request).within(self.max_images), encoded)
             for chunk, start in enumerate(range(0, n, self.max_choices)):
                 size = min(self.max_choices, n - start)
                 bodies.append(self.body(messages, size, (request.seed + chunk) % SEED_RANGE))

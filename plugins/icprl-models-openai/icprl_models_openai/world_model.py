@@ -48,7 +48,8 @@ class OpenAIWorldModel:
         self._lock = threading.Lock()
 
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]:
-        responses = self.client.complete_many([self.body(q) for q in queries])
+        encoded: dict[int, str] = {}  # one PNG per observation, however many queries share it
+        responses = self.client.complete_many([self.body(q, encoded) for q in queries])
         predictions = [parse_prediction((reply_texts(r) or [""])[0]) for r in responses]
         failed = sum(p.failed for p in predictions)
         with self._lock:
@@ -60,12 +61,12 @@ class OpenAIWorldModel:
                         self.model, failed, failures, total, next(p.text for p in predictions if p.failed))
         return predictions
 
-    def body(self, query: WorldModelQuery) -> dict[str, Any]:
+    def body(self, query: WorldModelQuery, encoded: dict[int, str] | None = None) -> dict[str, Any]:
         """One request at the query's temperature (left out with `send_temperature=false`, for models that refuse
         it; their spread under `lcb` then comes from their own sampling), top-p and max_tokens left out when null."""
         body: dict[str, Any] = {
             "model": self.model,
-            "messages": to_messages(wm_prompt(query).within(self.max_images)),
+            "messages": to_messages(wm_prompt(query).within(self.max_images), encoded),
             "seed": int(query.seed) % SEED_RANGE,
         }
         if self.send_temperature:

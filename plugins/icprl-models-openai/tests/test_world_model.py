@@ -87,3 +87,16 @@ def test_the_temperature_can_be_left_out_for_models_that_refuse_it(scripted, tos
     OpenAIWorldModel(base_url=server.url, model="o3", cache=False, send_temperature=False, top_p=None).predict(
         _queries(toss_request, [0.3]))
     assert not {"temperature", "top_p"} & set(server.bodies[0])
+
+
+def test_the_queries_of_one_decision_share_one_encoding_of_their_observation(scripted, toss_request, monkeypatch):
+    from icprl_models_openai import messages
+
+    encodings = []
+    real = messages.png_data_url
+    monkeypatch.setattr(messages, "png_data_url", lambda pixels: encodings.append(1) or real(pixels))
+    server = scripted(reply=lambda body: Step(body=completion(['{"prediction": "x", "p_succ": 0.5}'])))
+    OpenAIWorldModel(base_url=server.url, model="tiny", cache=False).predict(_queries(toss_request, [0.1] * 6))
+    assert len(encodings) == 2 and len(server.bodies) == 6  # the raw and the annotated view, once each
+    urls = {b["messages"][1]["content"][1]["image_url"]["url"] for b in server.bodies}
+    assert len(urls) == 1
