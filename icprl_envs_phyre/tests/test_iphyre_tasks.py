@@ -3,8 +3,10 @@
 import gzip
 import json
 
+import numpy as np
 import pytest
 
+from icprl_envs_phyre.iphyre.build_tasks import variant
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec
 from icprl_envs_phyre.iphyre.physics import World, run_plan
 from icprl_envs_phyre.iphyre.tasks import GROUPS, load_own, load_task_file, parse_task_file
@@ -63,3 +65,12 @@ def test_task_files_are_validated():
         parse_task_file({"games": [{"name": "a", "params": params}, {"name": "a", "params": params}]}, "dup")
     mapping = parse_task_file({"one": params}, "paras")
     assert mapping.split("test") == ["one"] and mapping.game("one").params.eliminable_blocks == (0,)
+
+
+def test_variants_are_seeded_and_stay_on_screen(own):
+    base = own.games[0].params
+    a, b = variant(base, np.random.default_rng(7)), variant(base, np.random.default_rng(7))
+    assert a == b and a != base
+    for (x1, y1), (x2, y2) in a.block:
+        assert 0 <= min(x1, x2) and max(x1, x2) <= 600 and 0 <= min(y1, y2) and max(y1, y2) <= 600
+    assert a.eli == base.eli and a.dynamic == base.dynamic and a.joint == base.joint

@@ -6,9 +6,10 @@ Each game is a seeded variant of one of I-PHYRE's 40 concept layouts (the refere
 or not, moved across the screen, and with its gray blocks shifted sideways, so the concept stays and the geometry,
 the timings and the answers change. A variant is kept only if (at DeepPHY's 10 fps and at 60 fps) the empty plan
 fails, every gray block is removed by a click on its centre, nothing starts buried in a block, the project's solver
-finds at least three solutions at 10 fps, and a MOCK agent solves it on 2-40 % of attempts. Bases whose variants never
-qualify (seesaw-like games that 10 fps makes unsolvable) are replaced by a second variant of the next concept of the
-same group. Finished games are cached as JSON, one file each, so a build resumes and can be split with `--only`.
+finds at least three solutions at 10 fps, and a MOCK agent solves it on at most 50 % of attempts (the easiest layouts,
+support and lever, never qualify). A base whose variants never qualify (also the seesaw games that 10 fps makes
+unsolvable) is replaced by a second variant of the next concept of the same group. Finished games are cached as JSON,
+one file each, so a build resumes and can be split with `--only` (which writes no output).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ FPS_SET = (10, 60)
 DEFAULT_FPS = 10
 MIN_SOLUTIONS, SOLUTIONS_KEPT = 3, 5
 SOLVER_TRIES = {10: 3000, 60: 1000}
-MOCK_SAMPLES, MOCK_BAND = 200, (0.02, 0.4)  # the paper's MOCK solves 23 % of I-PHYRE at the first attempt
+MOCK_SAMPLES, MOCK_BAND = 200, (0.0, 0.5)  # hard games in, the easiest out: the paper's MOCK is 23 % @1, 53 % @10
 MAX_VARIANTS = 12  # variants tried per base before it is given up
 SHIFT_X, SHIFT_Y, GRAY_SHIFT = 60.0, 40.0, 15.0  # px: whole-scene move, and each gray block's sideways move
 MARGIN = 5.0  # px kept free at the screen's sides and top
