@@ -29,6 +29,7 @@ import numpy as np
 from PIL import Image
 from pydantic import BaseModel, Field
 
+from icprl_core.env import act
 from icprl_core.plugins import registry
 from icprl_core.results import atomic_write
 from icprl_core.seeds import derive_seed
@@ -68,8 +69,7 @@ def _safe(name: str) -> str:
 
 def _simulate(env: Any, task_id: str, text: str) -> dict[str, Any]:
     env.reset(options={"task_id": task_id})
-    info = env.step(text)[4]
-    return info
+    return act(env, text)[3]
 
 
 def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator) -> list[str]:

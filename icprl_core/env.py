@@ -48,6 +48,13 @@ class ReplaySnapshot:
     done: bool
 
 
+def act(env: Any, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
+    """(reward, terminated, truncated, info) of a step, skipping the observation where the env can (PhysicsEnv.act)."""
+    if hasattr(env, "act"):
+        return env.act(action)
+    return env.step(action)[1:]
+
+
 def keyframe_indices(total: int, n: int = KEYFRAMES) -> list[int]:
     """n uniformly spaced indices into `total` post-action frames, ending on the last one (repeats when total < n)."""
     if total <= 0:
@@ -138,8 +145,16 @@ class PhysicsEnv(gymnasium.Env):
         return self._gym_observation(), {"task_id": self.task_id, "progress": self._progress()}
 
     def step(self, action: Any):
+        reward, terminated, truncated, info = self.act(action)
+        return self._gym_observation(), reward, terminated, truncated, info
+
+    def act(self, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
+        """`step` without building the gymnasium observation (no rendering): what the runner, oracles and replays
+        use, since they read `observation` only when they need it."""
         if self.task_id is None:
             raise RuntimeError("call reset() before step()")
+        if self._done:
+            raise RuntimeError("this episode has ended: call reset() before stepping again")
         parsed, text, error = self._parse(action)
         self._steps += 1
         if parsed is not None:
@@ -169,7 +184,7 @@ class PhysicsEnv(gymnasium.Env):
             "events": list(outcome.events),
             **outcome.info,
         }
-        return self._gym_observation(), float(outcome.solved), terminated, truncated, info
+        return float(outcome.solved), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from icprl_core.env import act
 from icprl_core.agent import Agent, ModelCall, PolicyCall
 from icprl_core.models import (
     AgentConfig,
@@ -82,7 +83,7 @@ def play_episode(
                 simulator=env,
             )
             decision = yield from agent.decide(request)
-            _, _, terminated, truncated, info = env.step(decision.text)
+            _, terminated, truncated, info = act(env, decision.text)
             steps.append(
                 StepRecord(
                     action_text=info["action_text"],

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from icprl_core.env import act
 from icprl_core.plugins import registry
 from icprl_core.results import EPISODES, ResultsFile
 
@@ -46,7 +47,7 @@ def render_attempt_gif(
         texts = [s.action_text for s in past.steps] if past.steps else [past.action_text]
         for text in texts:
             before = env.observation.image
-            _, _, _, _, info = env.step(text)
+            info = act(env, text)[3]
             if past.index == attempt:
                 frames += [before] + list(info.get("keyframes") or [])
     if not frames:

@@ -62,3 +62,15 @@ def test_reset_without_task_picks_one_from_the_seed_and_unknown_task_raises():
         env.reset(options={"task_id": "nope"})
     with pytest.raises(RuntimeError):
         TossEnv().step("Angle: 45, Power: 3")
+
+
+def test_stepping_an_ended_episode_is_refused_and_act_does_not_render():
+    env = TossEnv()
+    env.reset(options={"task_id": "toss-01"})
+    rendered = []
+    original = env._render_raw
+    env._render_raw = lambda: rendered.append(1) or original()
+    reward, terminated, truncated, info = env.act("Angle: 45, Power: 3")
+    assert terminated and not rendered and info["valid"]
+    with pytest.raises(RuntimeError, match="ended"):
+        env.step("Angle: 45, Power: 3")

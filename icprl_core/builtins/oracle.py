@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from icprl_core.env import act
 from icprl_core import hookimpl
 from icprl_core.models import Prediction, WorldModelQuery
 
@@ -27,7 +28,7 @@ class OracleWorldModel:
         keep = env.record_keyframes
         env.record_keyframes = False
         try:
-            _, _, _, _, info = env.step(query.action_text)
+            info = act(env, query.action_text)[3]
         finally:
             env.restore(snapshot)
             env.record_keyframes = keep
