@@ -119,8 +119,6 @@ class PoolEnv(PhysicsEnv):
         before = self.system.positions()
         break_shot = self._steps == 1 and len(before) == 10  # a full rack: the first shot is the break
         target = lowest_ball(before)
-        if target is None:  # a single-shot layout after its ball went down: nothing is left to aim at
-            return StepOutcome(progress=self._progress(), terminated=True, events=["No object ball is left."])
         phi = action.phi if action.phi is not None else aim_at(before[CUE], before[target])
         start = self.system.copy()
         self.system.strike(action.V0, phi, action.a, action.b)

@@ -417,52 +417,63 @@ class BallSystem:
         return u
 
     def _motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """A, B of r(t) = r + B t + A t^2 for every ball in its current state, and its time to the next transition."""
-        bp, g = self.phys.ball, self.phys.ball.g
-        u = self._slip()
-        un = np.hypot(u[:, 0], u[:, 1])
-        vn = np.hypot(self.v[:, 0], self.v[:, 1])
-        sl = (self.s == SLIDING) & (un > 0)
-        ro = (self.s == ROLLING) & (vn > 0)
-        A = np.zeros_like(self.r)
-        A[sl] = (-0.5 * bp.u_s * g / un[sl])[:, None] * u[sl]
-        A[ro] = (-0.5 * bp.u_r * g / vn[ro])[:, None] * self.v[ro]
-        B = np.where((sl | ro)[:, None], self.v, 0.0)
-        trans = np.full(len(self.s), np.inf)
-        trans[self.s == SLIDING] = 2 * un[self.s == SLIDING] / (7 * bp.u_s * g)
-        trans[self.s == ROLLING] = vn[self.s == ROLLING] / (bp.u_r * g)
-        sp = self.s == SPINNING
-        trans[sp] = np.abs(self.w[sp, 2]) * 2 * bp.R / (5 * bp.u_sp * g)
-        return A, B, trans
+        """A, B of r(t) = r + B t + A t^2 for every ball in its current state, and its time to the next transition.
+        (Plain Python over at most ten balls: faster than numpy on arrays this small.)"""
+        bp = self.phys.ball
+        g, R = bp.g, bp.R
+        n = len(self.s)
+        A, B, trans = [[0.0, 0.0] for _ in range(n)], [[0.0, 0.0] for _ in range(n)], [math.inf] * n
+        for i, (st, (vx, vy), (wx, wy, wz)) in enumerate(zip(self.s.tolist(), self.v.tolist(), self.w.tolist())):
+            if st == SLIDING:
+                ux, uy = vx - R * wy, vy + R * wx
+                un = math.hypot(ux, uy)
+                trans[i] = 2 * un / (7 * bp.u_s * g)
+                B[i] = [vx, vy]
+                if un > 0:
+                    k = -0.5 * bp.u_s * g / un
+                    A[i] = [k * ux, k * uy]
+            elif st == ROLLING:
+                vn = math.hypot(vx, vy)
+                trans[i] = vn / (bp.u_r * g)
+                if vn > 0:
+                    k = -0.5 * bp.u_r * g / vn
+                    A[i], B[i] = [k * vx, k * vy], [vx, vy]
+            elif st == SPINNING:
+                trans[i] = abs(wz) * 2 * R / (5 * bp.u_sp * g)
+        return np.array(A), np.array(B), np.array(trans)
 
     def _advance(self, dt: float) -> None:
         """Move every ball dt along its current state's closed-form motion."""
         if dt <= 0:
             return
-        bp, g = self.phys.ball, self.phys.ball.g
-        R = bp.R
-        live = self.s != POCKETED
-        wz = self.w[:, 2]
-        self.w[:, 2] = np.where(live, np.sign(wz) * np.maximum(np.abs(wz) - 5 * bp.u_sp * g / (2 * R) * dt, 0.0), wz)
-        sl = self.s == SLIDING
-        if sl.any():
-            u = self._slip()[sl]
-            un = np.hypot(u[:, 0], u[:, 1])
-            uh = u / np.where(un > 0, un, 1.0)[:, None]
-            self.r[sl] += self.v[sl] * dt - 0.5 * bp.u_s * g * dt * dt * uh
-            self.v[sl] -= bp.u_s * g * dt * uh
-            k = 5 * bp.u_s * g / (2 * R) * dt
-            self.w[sl, 0] -= k * uh[:, 1]
-            self.w[sl, 1] += k * uh[:, 0]
-        ro = self.s == ROLLING
-        if ro.any():
-            v = self.v[ro]
-            vn = np.hypot(v[:, 0], v[:, 1])
-            vh = v / np.where(vn > 0, vn, 1.0)[:, None]
-            self.r[ro] += v * dt - 0.5 * bp.u_r * g * dt * dt * vh
-            self.v[ro] = v - bp.u_r * g * dt * vh
-            self.w[ro, 0] = -self.v[ro, 1] / R
-            self.w[ro, 1] = self.v[ro, 0] / R
+        bp = self.phys.ball
+        g, R = bp.g, bp.R
+        spin_drop = 5 * bp.u_sp * g / (2 * R) * dt
+        k_spin = 5 * bp.u_s * g / (2 * R) * dt
+        r, v, w = self.r.tolist(), self.v.tolist(), self.w.tolist()
+        for i, st in enumerate(self.s.tolist()):
+            if st in (POCKETED, STATIONARY):
+                continue
+            wz = w[i][2]
+            w[i][2] = max(wz - spin_drop, 0.0) if wz > 0 else min(wz + spin_drop, 0.0)
+            vx, vy = v[i]
+            if st == SLIDING:
+                ux, uy = vx - R * w[i][1], vy + R * w[i][0]
+                un = math.hypot(ux, uy)
+                hx, hy = (ux / un, uy / un) if un > 0 else (0.0, 0.0)
+                a = bp.u_s * g
+                r[i] = [r[i][0] + vx * dt - 0.5 * a * dt * dt * hx, r[i][1] + vy * dt - 0.5 * a * dt * dt * hy]
+                v[i] = [vx - a * dt * hx, vy - a * dt * hy]
+                w[i][0] -= k_spin * hy
+                w[i][1] += k_spin * hx
+            elif st == ROLLING:
+                vn = math.hypot(vx, vy)
+                hx, hy = (vx / vn, vy / vn) if vn > 0 else (0.0, 0.0)
+                a = bp.u_r * g
+                r[i] = [r[i][0] + vx * dt - 0.5 * a * dt * dt * hx, r[i][1] + vy * dt - 0.5 * a * dt * dt * hy]
+                v[i] = [vx - a * dt * hx, vy - a * dt * hy]
+                w[i][0], w[i][1] = -v[i][1] / R, v[i][0] / R
+        self.r[:], self.v[:], self.w[:] = r, v, w
 
     def _settle_state(self, i: int) -> None:
         """The motion state a ball's velocities imply (after a collision or a transition)."""

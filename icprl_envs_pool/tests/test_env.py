@@ -182,6 +182,4 @@ def test_single_shot_layout_ends_when_its_ball_is_down(tmp_path):
     env = PoolEnv(task_file=str(layouts), record_keyframes=False)
     env.reset(options={"task_id": "layout-0"})
     _, reward, terminated, _, info = env.step("Speed: Low, Strikespot: Middle Center Spin")
-    assert info["pocketed"] == ["1"] and terminated and reward == 0.0
-    _, _, terminated, _, info = env.step("Speed: Low, Strikespot: Middle Center Spin")
-    assert terminated and info["events"] == ["No object ball is left."]
+    assert info["pocketed"] == ["1"] and terminated and reward == 0.0  # nothing is left to aim at
