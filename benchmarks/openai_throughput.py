@@ -118,10 +118,11 @@ def server_batching() -> None:
             threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
             client = ChatClient(server.url, concurrency=8, timeout=600)
             client.complete_many(bodies[:2])  # warm-up
+            warm_calls = len(server.batcher.batches)
             start = time.perf_counter()
             client.complete_many(bodies)
             rates[max_batch] = len(bodies) / (time.perf_counter() - start)
-            batches = server.batcher.batches[1:]
+            batches = server.batcher.batches[warm_calls:]
             server.shutdown()
             server.server_close()
             print(f"  max_batch {max_batch}: {rates[max_batch]:7.2f} requests/s"
