@@ -258,7 +258,7 @@ def calibrated_choice(
     chosen set (independent rollouts, which the choice never saw) is near the paper's rate: choosing on a noisy
     estimate makes the chosen set look easier for MOCK than it is. Returns the levels with their solutions, renamed
     `box<b>-<nn>` in order of rising difficulty, and that estimate."""
-    target, total, fresh = TARGET_MOCK, sum(BOX_SIZES.values()), None
+    target, total, fresh, previous = TARGET_MOCK, sum(BOX_SIZES.values()), None, None
     pool = {b: list(cs) for b, cs in pool.items()}
     for _ in range(CALIBRATION_ROUNDS):
         chosen = choose(pool, target)
@@ -267,6 +267,10 @@ def calibrated_choice(
             for c in unsolved:
                 pool[c["box"]].remove(c)
             continue
+        keys = {(c["box"], c["k"]) for b in chosen for c in chosen[b]}
+        if keys == previous:
+            break  # the pool can give no easier (or harder) set
+        previous = keys
         fresh = sum(holdout(c) for b in chosen for c in chosen[b]) / total
         print(f"target {target:.3f} on the choice estimate gives {fresh:.3f} on fresh rollouts", flush=True)
         if abs(fresh - TARGET_MOCK) < 0.01:
