@@ -63,7 +63,9 @@ def decode_image(url: str) -> np.ndarray:
             if image.width * image.height > MAX_IMAGE_PIXELS:
                 raise MessageError(f"image of {image.width}x{image.height} pixels is larger than allowed")
             return np.asarray(image.convert("RGB"))
-    except (binascii.Error, UnidentifiedImageError, OSError) as exc:
+    except MessageError:
+        raise
+    except (binascii.Error, UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:  # PIL's ways to fail
         raise MessageError(f"image_url does not hold a readable image: {exc}") from None
 
 

@@ -258,9 +258,15 @@ class _Handler(BaseHTTPRequestHandler):
             self._error(HTTPStatus.BAD_REQUEST, "the request body is not JSON")
             return
         try:
-            self._json(HTTPStatus.OK, self.server.answer(body))
+            payload = self.server.answer(body)
         except _RequestError as exc:
             self._error(exc.status, str(exc))
+            return
+        except Exception as exc:  # a bug here must still answer, not drop the connection
+            log.exception("request failed")
+            self._error(HTTPStatus.INTERNAL_SERVER_ERROR, f"{type(exc).__name__}: {exc}")
+            return
+        self._json(HTTPStatus.OK, payload)
 
     def _error(self, status: HTTPStatus, message: str) -> None:
         kind = "invalid_request_error" if status < 500 else "server_error"

@@ -133,3 +133,18 @@ def test_it_listens_on_loopback_only_and_lists_its_model(served):
     assert httpx.get(server.url + "/models").json()["data"][0]["id"] == "tiny"
     assert httpx.get(server.url.removesuffix("/v1") + "/health").json() == {"status": "ok"}
     assert httpx.get(server.url + "/nothing").status_code == 404
+
+
+def test_an_image_too_large_to_decode_is_refused_before_it_is_allocated(served):
+    import base64
+    import io
+
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    Image.new("L", (5000, 5000)).save(buffer, format="PNG")  # compresses to a few KB, 25 M pixels decoded
+    url = "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode()
+    server, model = served()
+    body = {"model": "tiny", "messages": [{"role": "user", "content": [{"type": "image_url", "image_url": {"url": url}}]}]}
+    reply = httpx.post(server.url + "/chat/completions", json=body, timeout=30)
+    assert reply.status_code == 400 and "larger than allowed" in reply.json()["error"]["message"] and not model.calls
