@@ -5,7 +5,7 @@ which solve task toss-00) and the learning rate is large; the rollouts, advantag
 (`icprl_models_hf.train_policy`). Prints the mean reward per step, and the mean of the first and last quarter of the
 steps (the baseline is the untrained model's first steps, measured in the same run).
 
-    nice -n 15 python benchmarks/hf_grpo_toss.py --steps 40 --lr 1e-2
+    nice -n 15 python benchmarks/hf_grpo_toss.py --steps 40 --lr 2e-3
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def ensure_toss() -> None:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=40)
-    parser.add_argument("--lr", type=float, default=1e-2)
+    parser.add_argument("--lr", type=float, default=2e-3)
     parser.add_argument("--group", type=int, default=8)
     parser.add_argument("--attempts", type=int, default=1)
     args = parser.parse_args()
@@ -52,8 +52,9 @@ def main() -> None:
                             max_new_tokens=24, save_every=args.steps)
         started = time.perf_counter()
         figures = train_policy(config, pathlib.Path(tmp) / "ckpt", on_step=lambda r: print(
-            f"step {r['step']:>3}: reward {r['reward']:.3f} kl {r['kl']:.5f} clip {r['clip_fraction']:.3f}"
-            f"  ({time.perf_counter() - started:.0f} s)", flush=True))
+            f"step {r['step']:>3}: reward {r['reward']:.3f} "
+            + (f"kl {r['kl']:.5f} clip {r['clip_fraction']:.3f}" if r["updated"] else "no spread, no update")
+            + f"  ({time.perf_counter() - started:.0f} s)", flush=True))
     rewards = figures["rewards"]
     quarter = max(1, len(rewards) // 4)
     first, last = sum(rewards[:quarter]) / quarter, sum(rewards[-quarter:]) / quarter

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import click
+from pydantic import ValidationError
 
 
 @click.command("train-policy")
@@ -40,13 +41,15 @@ def train_policy_command(envs, model, out, env_opts, **options) -> None:
     try:
         config = GRPOConfig(envs=list(envs), model=str(model), env_options=env_options(env_opts, list(envs)),
                             **options)
-    except ValueError as exc:
-        raise click.ClickException(str(exc).splitlines()[0]) from None
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        raise click.ClickException(f"{'.'.join(map(str, first['loc']))}: {first['msg']}") from None
 
     def show(row: dict) -> None:
+        update = (f"kl {row['kl']:.5f} clip {row['clip_fraction']:.3f} loss {row['loss']:.4f}" if row["updated"]
+                  else "no spread, no update")
         click.echo(f"step {row['step']:>4} {row['env']} {row['task_id']}: reward {row['reward']:.3f} "
-                   f"solved {row['solved']:.2f} kl {row['kl']:.5f} clip {row['clip_fraction']:.3f} "
-                   f"loss {row['loss']:.4f}", err=True)
+                   f"solved {row['solved']:.2f} {update}", err=True)
 
     try:
         figures = train_policy(config, out, on_step=show)

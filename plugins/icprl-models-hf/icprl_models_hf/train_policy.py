@@ -180,22 +180,25 @@ class Trainer:
         advantages = turn_advantages([rewards for _, rewards, _ in group], self.config.gamma_turn)
         turns = [turn for trajectory, _, _ in group for turn in trajectory]
         adv = torch.tensor([a for per_turn in advantages for a in per_turn], device=self.chat.device)
-        with torch.no_grad():
-            logp_old, mask = token_logprobs(self.chat.model, self.chat, turns, self.config.temperature)
-            logp_ref, _ = token_logprobs(self.reference, self.chat, turns, self.config.temperature)
-        for _ in range(self.config.updates):
-            logp, _ = token_logprobs(self.chat.model, self.chat, turns, self.config.temperature)
-            parts = grpo_loss(logp, logp_old, logp_ref, adv, mask, group_size=len(group),
-                              epsilon=self.config.epsilon, beta=self.config.beta)
-            self.optimizer.zero_grad()
-            parts.loss.backward()
-            self.optimizer.step()
+        stats = {"loss": 0.0, "kl": None, "clip_fraction": None, "updated": bool(adv.abs().sum() > 0)}
+        if stats["updated"]:  # a group without spread contributes no gradient (SPEC §7), nor a KL-only step
+            with torch.no_grad():
+                logp_old, mask = token_logprobs(self.chat.model, self.chat, turns, self.config.temperature)
+                logp_ref, _ = token_logprobs(self.reference, self.chat, turns, self.config.temperature)
+            for _ in range(self.config.updates):
+                logp, _ = token_logprobs(self.chat.model, self.chat, turns, self.config.temperature)
+                parts = grpo_loss(logp, logp_old, logp_ref, adv, mask, group_size=len(group),
+                                  epsilon=self.config.epsilon, beta=self.config.beta)
+                self.optimizer.zero_grad()
+                parts.loss.backward()
+                self.optimizer.step()
+            stats.update(loss=parts.loss.item(), kl=parts.kl, clip_fraction=parts.clip_fraction)
         self.step += 1
         row = {
             "step": self.step, "env": env, "task_id": task_id,
             "reward": sum(sum(r) for _, r, _ in group) / len(group),
             "solved": sum(s for _, _, s in group) / len(group),
-            "turns": len(turns), "loss": parts.loss.item(), "kl": parts.kl, "clip_fraction": parts.clip_fraction,
+            "turns": len(turns), **stats,
         }
         with open(self.out / "progress.jsonl", "a", encoding="utf-8") as handle:
             handle.write(json.dumps(row) + "\n")

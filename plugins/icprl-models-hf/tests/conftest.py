@@ -33,3 +33,23 @@ def prompt_with_history():
             PromptImage(label="attempt 2, frame 1", pixels=frame()),
         ],
     )
+
+
+@pytest.fixture(scope="session")
+def toss():
+    """The core's throwaway `toss` env (short prompts, enumerable actions), registered in-process if not installed."""
+    import functools
+    import pathlib
+    import sys
+
+    from icprl_core.plugins import registry
+
+    reg = registry()
+    if "toss" not in reg.names("environments"):
+        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[3] / "tests" / "plugins" / "icprl-testenv"))
+        import icprl_testenv.plugin as toss_plugin
+
+        toss_plugin.icprl_register_environments(
+            register=functools.partial(reg._register, "environments", "testenv", "icprl-testenv", "test")
+        )
+    return "toss"
