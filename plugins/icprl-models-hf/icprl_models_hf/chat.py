@@ -36,6 +36,21 @@ class ContextOverflow(ValueError):
     """The prompt does not fit the model's context even with every droppable history image removed."""
 
 
+def resolve_model_path(name: str | pathlib.Path) -> pathlib.Path:
+    """A model folder: a local path, or a repo id already in the local Hugging Face cache (never downloaded)."""
+    path = pathlib.Path(name)
+    if not path.is_dir() and "/" in str(name) and not path.is_absolute():
+        from huggingface_hub import snapshot_download
+
+        try:
+            path = pathlib.Path(snapshot_download(str(name), local_files_only=True))
+        except Exception:  # not cached: report the name as given below
+            path = pathlib.Path(name)
+    if not (path / "config.json").exists():
+        raise FileNotFoundError(f"no model at {name} (expected a folder with config.json, or a cached repo id)")
+    return path
+
+
 def load_processor(path: pathlib.Path):
     """The model's processor; without torchvision a Qwen-VL processor cannot build its video processor, so the
     tokenizer and image processor are assembled into a processor subclass that has none (SPEC §7)."""
@@ -155,9 +170,7 @@ class ChatModel:
     ) -> None:
         if dtype not in DTYPES:
             raise ValueError(f"dtype must be one of {sorted(DTYPES)}, got {dtype!r}")
-        self.path = pathlib.Path(path)
-        if not (self.path / "config.json").exists():
-            raise FileNotFoundError(f"no model at {self.path} (expected a folder with config.json)")
+        self.path = resolve_model_path(path)
         self.device = torch.device(device)
         self.model = AutoModelForImageTextToText.from_pretrained(self.path, dtype=DTYPES[dtype]).to(self.device)
         self.model.eval()
