@@ -8,12 +8,14 @@ reads the reply tokens at the right end of each row.
 from __future__ import annotations
 
 import contextlib
+import json
 import pathlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
+import transformers
 from PIL import Image
 from transformers import AutoImageProcessor, AutoModelForImageTextToText, AutoProcessor, AutoTokenizer, LogitsProcessor
 
@@ -67,10 +69,6 @@ def load_processor(path: pathlib.Path):
 
 
 def _processor_class(path: pathlib.Path):
-    import json
-
-    import transformers
-
     config = json.loads(pathlib.Path(path, "config.json").read_text())
     names = {"qwen2_5_vl": "Qwen2_5_VLProcessor", "qwen2_vl": "Qwen2VLProcessor"}
     name = names.get(config.get("model_type"))
