@@ -76,6 +76,7 @@ class Agent:
         plans: dict[tuple[int, int], list[tuple[str, float]]] = {}
         scores: dict[tuple[int, int], tuple[float, float]] = {}
         cache: dict[tuple[str, float], float] = {}
+        failures: list[tuple[str, float]] = []  # unusable world-model replies (scored neutrally by the backend)
 
         def plan(i: int, k: int) -> list[tuple[str, float]]:
             if (i, k) not in plans:
@@ -89,7 +90,7 @@ class Agent:
             return scores[(i, k)]
 
         # The first scoring of every candidate goes to the world model in one batch (candidates and neighbors together).
-        yield from self._fetch(request, [q for i in range(len(actions)) for q in plan(i, 0)], cache)
+        yield from self._fetch(request, [q for i in range(len(actions)) for q in plan(i, 0)], cache, failures)
         for i in range(len(actions)):
             scores[(i, 0)] = self._combine(plan(i, 0), cache)
         while True:
@@ -97,7 +98,7 @@ class Agent:
                 result = puct_search(found.prior, score, config.budget, config.c_puct)
                 break
             except _NeedScore as need:  # a candidate scored again (stochastic strategies draw new queries)
-                yield from self._fetch(request, plan(need.index, need.k), cache)
+                yield from self._fetch(request, plan(need.index, need.k), cache, failures)
                 scores[(need.index, need.k)] = self._combine(plan(need.index, need.k), cache)
         return Decision(
             found.actions[result.chosen],
@@ -108,6 +109,7 @@ class Agent:
                 "iterations": len(result.picks),
                 "stop": result.stop,
                 "world_model_queries": len(cache),
+                "world_model_failures": len(failures),
             },
         )
 
@@ -117,7 +119,10 @@ class Agent:
 
     @staticmethod
     def _fetch(
-        request: DecisionRequest, queries: list[tuple[str, float]], cache: dict[tuple[str, float], float]
+        request: DecisionRequest,
+        queries: list[tuple[str, float]],
+        cache: dict[tuple[str, float], float],
+        failures: list[tuple[str, float]],
     ) -> Generator[Call, Any, None]:
         """Ask the world model for the queries not answered yet in this decision (repeated queries are not recomputed)."""
         todo = list(dict.fromkeys(q for q in queries if q not in cache))
@@ -130,3 +135,5 @@ class Agent:
         predictions: list[Prediction] = yield ModelCall(calls)
         for query, prediction in zip(todo, predictions):
             cache[query] = float(prediction.p_succ)
+            if prediction.failed:
+                failures.append(query)

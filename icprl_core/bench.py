@@ -141,10 +141,12 @@ def run_bench(
     validate(config)
     jobs = plan_jobs(config)
     done = prepare_out(config, out, resume)
-    finished = {episode_key(r) for r in done}
-    todo = [j for j in jobs if (j.env, j.task_id, j.run) not in finished]
     planned = {(j.env, j.task_id, j.run) for j in jobs}
-    records = [r for r in done if episode_key(r) in planned]
+    # The last record of an episode stands; one that ended in an error (a model server down, say) is played again.
+    latest = {episode_key(r): r for r in done if episode_key(r) in planned}
+    records = [r for r in latest.values() if not r.error]
+    finished = {episode_key(r) for r in records}
+    todo = [j for j in jobs if (j.env, j.task_id, j.run) not in finished]
     counts: dict[str, list[int]] = {env: [0, 0, 0] for env in config.envs}  # done, solved, total
     for job in jobs:
         counts[job.env][2] += 1

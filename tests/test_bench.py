@@ -123,3 +123,17 @@ def test_report_merges_runs_and_show_renders(plugin_venv: PluginVenv, tmp_path):
     assert gif.read_bytes()[:3] == b"GIF"
     bad = plugin_venv.icprl("report", str(tmp_path))
     assert bad.returncode != 0 and "no summary.json" in bad.stderr
+
+
+def test_an_episode_that_failed_with_an_error_is_played_again_on_resume(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "run"
+    args = ["bench", "--env", "toss", "--out", str(out)]
+    first = plugin_venv.icprl(*args, env={"TOSS_EXPLODE": "toss-03"}, check=True)
+    assert "1 episodes failed with errors" in first.stdout
+    jammed = [e for e in episodes(out) if e["error"]]
+    assert [e["task_id"] for e in jammed] == ["toss-03"] and "jammed" in jammed[0]["error"]
+    plugin_venv.icprl(*args, "--resume", check=True)
+    lines = episodes(out)
+    assert len(lines) == 7 and lines[-1]["task_id"] == "toss-03" and lines[-1]["error"] is None
+    summary = json.loads((out / "summary.json").read_text())["toss"]
+    assert summary["episodes"] == 6 and summary["errors"] == 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import time
 
@@ -140,6 +141,8 @@ class TossEnv(PhysicsEnv):
         self.trail: list[tuple[float, float]] = []
 
     def _apply(self, action):
+        if os.environ.get("TOSS_EXPLODE") == self.task_id:  # lets a test make one episode fail, then recover
+            raise RuntimeError("the toss machine jammed")
         if self.delay:
             time.sleep(self.delay)
         x = landing(action.angle, action.power)

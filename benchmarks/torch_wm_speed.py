@@ -1,0 +1,68 @@
+"""Torch world model on one core: queries per second with and without batching, and the cost of one PUCT decision
+(S = B = 32, perturbation strategy with J = 12 neighbors) — the shipped checkpoint's architecture, random weights
+(the cost does not depend on them). Baseline: the same queries one call each.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests" / "plugins" / "icprl-testenv"))
+
+from icprl_testenv.env import TossEnv  # noqa: E402
+
+from icprl_core.agent import Agent  # noqa: E402
+from icprl_core.builtins.mock import MockPolicy  # noqa: E402
+from icprl_core.builtins.scoring import PerturbationStrategy  # noqa: E402
+from icprl_core.models import DecisionRequest, EpisodeJob, SearchConfig, WorldModelQuery  # noqa: E402
+from icprl_core.runner import drive, play_episode  # noqa: E402
+from icprl_models_torch import checkpoint  # noqa: E402
+from icprl_models_torch.model import ModelConfig, WorldModelNet  # noqa: E402
+from icprl_models_torch.world_model import TorchWorldModel  # noqa: E402
+
+QUERIES = 256
+
+
+def main() -> None:
+    torch.set_num_threads(1)
+    folder = Path(tempfile.mkdtemp()) / "wm"
+    checkpoint.save(WorldModelNet(ModelConfig()), folder, {})
+    wm = TorchWorldModel(model=str(folder))
+    env = TossEnv()
+    env.reset(options={"task_id": "toss-01"})
+    request = DecisionRequest(env="toss", task_id="toss-01", protocol=env.protocol, observation=env.observation,
+                              attempt=1, seed=0, codec=env.codec)
+    texts = [env.codec.format(a) for a in env.codec.actions()]
+    queries = [WorldModelQuery(request=request, action_text=texts[i % len(texts)], seed=i) for i in range(QUERIES)]
+    wm.predict(queries[:8])  # warm-up
+    t = time.perf_counter()
+    for q in queries:
+        wm.predict([q])
+    single = QUERIES / (time.perf_counter() - t)
+    t = time.perf_counter()
+    for i in range(0, QUERIES, 64):
+        wm.predict(queries[i : i + 64])
+    batched = QUERIES / (time.perf_counter() - t)
+    print(f"queries/s, one per call (baseline): {single:.1f}")
+    print(f"queries/s, batches of 64:          {batched:.1f}  ({batched / single:.1f}x)")
+
+    agent = Agent(PerturbationStrategy(), SearchConfig(samples=32, budget=32, neighbors=12), uses_world_model=True)
+    names = {"policy": "mock", "world_model": "torch", "strategy": "perturbation"}
+    decisions, started = 0, time.perf_counter()
+    for seed in range(10):
+        job = EpisodeJob(env="toss", task_id="toss-01", run=0, seed=seed, attempts=1)
+        record = drive([play_episode(env, job, agent, names)], MockPolicy(), wm)[0]
+        decisions += len(record.attempts)
+    per = (time.perf_counter() - started) / decisions
+    print(f"one PUCT decision (S = B = 32, J = 12): {1e3 * per:.1f} ms, world-model queries per decision: "
+          f"{record.attempts[0].search[0]['world_model_queries']}")
+
+
+if __name__ == "__main__":
+    main()
