@@ -132,6 +132,12 @@ def play_episode(
         for i in range(max(0, len(history) - history_images)):
             if history[i].keyframes:  # keyframes of the last few attempts only; copies, as requests hold the old ones
                 history[i] = history[i].model_copy(update={"keyframes": []})
+    return episode_record(job, names, max_attempts, attempts, duration_s=time.perf_counter() - started)
+
+
+def episode_record(
+    job: EpisodeJob, names: dict[str, str | None], max_attempts: int, attempts: list[AttemptRecord], **extra: Any
+) -> EpisodeRecord:
     return EpisodeRecord(
         env=job.env,
         task_id=job.task_id,
@@ -144,7 +150,7 @@ def play_episode(
         attempts_used=len(attempts),
         max_attempts=max_attempts,
         attempts=attempts,
-        duration_s=time.perf_counter() - started,
+        **extra,
     )
 
 
@@ -279,19 +285,7 @@ def run_batch(config: AgentConfig, jobs: list[EpisodeJob]) -> list[EpisodeRecord
     records = []
     for (job, names, max_attempts), result in zip(order, drive(gens, parts.policy, parts.world_model)):
         if isinstance(result, BaseException):
-            result = EpisodeRecord(
-                env=job.env,
-                task_id=job.task_id,
-                run=job.run,
-                seed=job.seed,
-                policy=names["policy"] or "",
-                world_model=names["world_model"],
-                strategy=names["strategy"],
-                solved=False,
-                attempts_used=0,
-                max_attempts=min(job.attempts or max_attempts, max_attempts),
-                attempts=[],
-                error=f"{type(result).__name__}: {result}",
-            )
+            limit = min(job.attempts or max_attempts, max_attempts)
+            result = episode_record(job, names, limit, [], error=f"{type(result).__name__}: {result}")
         records.append(result)
     return records

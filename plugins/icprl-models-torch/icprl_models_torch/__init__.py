@@ -1,0 +1,1 @@
+"""A small torch world model for ICPRL: reads the annotated observation and the canonical action text of any env."""

@@ -1,0 +1,123 @@
+"""The network: a CoordConv image encoder, a byte-level action-text encoder, action-to-image attention, and a head
+over p_succ bins.
+
+The head mirrors how the paper's VLM world model reports p_succ: as a value it writes ("0.7"), sampled from a
+distribution over such values. Here that distribution is explicit: logits over the bins 0.0, 0.1, ..., 1.0.
+  - the trained quantity (BCE against the label) is the expectation p̂ = Σ_b softmax(logits)_b · b;
+  - at temperature 0 the model reports p̂; at temperature τ > 0 it samples a bin from softmax(logits / τ),
+    so the `lcb` strategy sees a real spread that grows with τ and with the model's own uncertainty.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from pydantic import BaseModel
+from torch import nn
+from torch.nn import functional as F
+
+BINS = torch.linspace(0.0, 1.0, 11)
+
+
+class ModelConfig(BaseModel):
+    image_size: int = 64
+    text_length: int = 96
+    channels: int = 48
+    text_dim: int = 96
+    hidden: int = 192
+    dropout: float = 0.1
+
+
+def encode_text(texts: list[str], length: int) -> torch.Tensor:
+    """Bytes of each text (UTF-8, truncated, zero-padded); byte b is token b + 1 so that 0 means padding."""
+    out = torch.zeros((len(texts), length), dtype=torch.long)
+    for i, text in enumerate(texts):
+        data = text.encode("utf-8", "replace")[:length]
+        out[i, : len(data)] = torch.tensor(list(data), dtype=torch.long) + 1
+    return out
+
+
+def encode_images(images: list[np.ndarray], size: int) -> torch.Tensor:
+    """RGB uint8 arrays → float tensor (N, 3, size, size) of "ink", 1 − value/255: the scenes are drawn on light
+    backgrounds, so objects become sparse positive signals that ReLU features pick up (white would be all ones)."""
+    from PIL import Image
+
+    batch = np.stack(
+        [np.asarray(Image.fromarray(np.asarray(im, dtype=np.uint8)).convert("RGB").resize((size, size), Image.BILINEAR))
+         for im in images]
+    )
+    return 1.0 - torch.from_numpy(batch).permute(0, 3, 1, 2).float() / 255.0
+
+
+def _coords(x: torch.Tensor) -> torch.Tensor:
+    n, _, h, w = x.shape
+    ys = torch.linspace(-1, 1, h, device=x.device).view(1, 1, h, 1).expand(n, 1, h, w)
+    xs = torch.linspace(-1, 1, w, device=x.device).view(1, 1, 1, w).expand(n, 1, h, w)
+    return torch.cat([x, xs, ys], dim=1)
+
+
+class WorldModelNet(nn.Module):
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        self.config = config
+        c = config.channels
+        self.convs = nn.ModuleList(
+            [
+                nn.Conv2d(3 + 2, c, 5, stride=2, padding=2),
+                nn.Conv2d(c + 2, c, 3, stride=2, padding=1),
+                nn.Conv2d(c + 2, c, 3, stride=1, padding=1),
+            ]
+        )
+        self.byte_embedding = nn.Embedding(257, 32, padding_idx=0)
+        self.position_embedding = nn.Parameter(torch.zeros(config.text_length, 32))
+        self.text_conv = nn.Conv1d(32, config.text_dim, 5, padding=2)
+        self.query = nn.Linear(config.text_dim, c + 2)
+        self.film = nn.Linear(config.text_dim, 2 * (c + 2))
+        self.mix = nn.Conv2d(c + 2, c, 1)
+        self.head = nn.Sequential(
+            nn.Linear(config.text_dim + 2 * (c + 2) + c, config.hidden), nn.ReLU(), nn.Dropout(config.dropout),
+            nn.Linear(config.hidden, config.hidden), nn.ReLU(), nn.Dropout(config.dropout),
+            nn.Linear(config.hidden, len(BINS)),
+        )
+
+    def encode_image(self, images: torch.Tensor) -> torch.Tensor:
+        """CoordConv feature map (N, C+2, H, W): coordinates are appended before every convolution."""
+        x = images
+        for conv in self.convs:
+            x = conv(_coords(x)).relu()
+        return _coords(x)
+
+    def score(self, features: torch.Tensor, texts: torch.Tensor) -> torch.Tensor:
+        """Bin logits (N, 11) for image features and action-text tokens. The text reaches the image twice: it
+        modulates every location (FiLM, then a max over locations: "is there something where the action acts?")
+        and it attends over locations."""
+        tokens = self.byte_embedding(texts) + self.position_embedding[: texts.shape[1]]
+        mask = (texts > 0).unsqueeze(1)
+        text = self.text_conv(tokens.transpose(1, 2)).relu().masked_fill(~mask, 0.0).amax(dim=2)
+        flat = features.flatten(2)  # (N, C+2, HW)
+        attention = torch.einsum("nc,nch->nh", self.query(text), flat) / flat.shape[1] ** 0.5
+        attended = torch.einsum("nh,nch->nc", attention.softmax(dim=1), flat)
+        gamma, beta = self.film(text).chunk(2, dim=1)
+        modulated = (features * (1 + gamma[:, :, None, None]) + beta[:, :, None, None]).relu()
+        present = self.mix(modulated).relu().flatten(2).amax(dim=2)
+        return self.head(torch.cat([text, attended, flat.mean(dim=2), present], dim=1))
+
+    def forward(self, images: torch.Tensor, texts: torch.Tensor) -> torch.Tensor:
+        return self.score(self.encode_image(images), texts)
+
+
+def expected_p(logits: torch.Tensor) -> torch.Tensor:
+    """p̂ = Σ_b softmax(logits)_b · b, the differentiable success probability."""
+    return logits.softmax(dim=-1) @ BINS.to(logits.device)
+
+
+def sample_p(logits: torch.Tensor, temperatures: torch.Tensor, uniforms: torch.Tensor) -> torch.Tensor:
+    """p at each query's temperature: the expectation at τ = 0; above it, the bin that the query's own uniform draw
+    picks from softmax(logits / τ) (inverse CDF, so a query's answer does not depend on its batch)."""
+    out = expected_p(logits)
+    hot = temperatures > 0
+    if hot.any():
+        probs = (logits[hot] / temperatures[hot].unsqueeze(1)).softmax(dim=-1)
+        picks = torch.searchsorted(probs.cumsum(dim=1), uniforms[hot].unsqueeze(1)).squeeze(1).clamp(max=len(BINS) - 1)
+        out[hot] = BINS.to(logits.device)[picks]
+    return out
