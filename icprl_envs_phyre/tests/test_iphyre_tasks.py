@@ -2,14 +2,20 @@
 
 import gzip
 import json
+import sys
+import types
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from icprl_envs_phyre.iphyre.build_tasks import variant
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec
+from icprl_envs_phyre.iphyre.env import IPhyreEnv
 from icprl_envs_phyre.iphyre.physics import World, run_plan
-from icprl_envs_phyre.iphyre.tasks import GROUPS, load_own, load_task_file, parse_task_file
+from icprl_envs_phyre.iphyre.tasks import GROUPS, load_iphyre_package, load_own, load_task_file, parse_task_file
+
+REFERENCE = Path("/work/shared/reference/iphyre/games_and_solutions_dev.json")
 
 
 @pytest.fixture(scope="module")
@@ -74,3 +80,23 @@ def test_variants_are_seeded_and_stay_on_screen(own):
     for (x1, y1), (x2, y2) in a.block:
         assert 0 <= min(x1, x2) and max(x1, x2) <= 600 and 0 <= min(y1, y2) and max(y1, y2) <= 600
     assert a.eli == base.eli and a.dynamic == base.dynamic and a.joint == base.joint
+
+
+@pytest.mark.skipif(not REFERENCE.exists(), reason="reference data not present")
+def test_the_iphyre_packages_games_are_a_task_set_when_it_is_importable(monkeypatch):
+    reference = json.loads(REFERENCE.read_text())
+    games = types.ModuleType("iphyre.games")  # what `iphyre.games` holds: GAMES (names in order) and PARAS
+    games.GAMES = [g["name"] for g in reference["games"]]
+    games.PARAS = {g["name"]: g["params"] for g in reference["games"]}
+    monkeypatch.setitem(sys.modules, "iphyre", types.ModuleType("iphyre"))
+    monkeypatch.setitem(sys.modules, "iphyre.games", games)
+    env = IPhyreEnv(task_set="iphyre")
+    assert len(env.task_ids("test")) == 40 and env.tasks.game("multi_ball_stack").group == "multi_ball"
+    env.reset(options={"task_id": "pendulum"})
+    assert env.step('[{"time": 1.45, "index": 0}, {"time": 2.65, "index": 1}]')[4]["solved"]
+
+
+def test_task_set_iphyre_without_the_package_says_what_is_missing(monkeypatch):
+    monkeypatch.setitem(sys.modules, "iphyre", None)  # makes `import iphyre` fail
+    with pytest.raises(RuntimeError, match="needs the iphyre package"):
+        load_iphyre_package()
