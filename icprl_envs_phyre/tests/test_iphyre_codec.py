@@ -114,3 +114,15 @@ def test_distance_is_a_normalised_metric_over_clicked_blocks(codec):
     assert codec.distance(IPhyrePlan(), IPhyrePlan()) == 0.0
     near = codec.neighbors(a, 1, np.random.default_rng(0))[0]
     assert codec.distance(a, near) < codec.epsilon
+
+
+def test_long_plans_draw_their_neighbors_with_the_same_rules():
+    codec = IPhyreCodec(10)
+    base = plan(*[(1.0 + k, k) for k in range(10)])
+    found = codec.neighbors(base, 12, np.random.default_rng(3))
+    assert len(found) == 12 == len(set(found)) and base not in found
+    for n in found:
+        shifts = [round(b.time - a.time, 2) for a, b in zip(base.clicks, n.clicks)]
+        assert set(shifts) <= {0.0, -0.5, 0.5, -1.0, 1.0} and any(shifts)
+        assert [c.index for c in n.clicks] == list(range(10))
+        assert all(a.time <= b.time for a, b in zip(n.clicks, n.clicks[1:]))

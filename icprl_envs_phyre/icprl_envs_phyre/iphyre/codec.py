@@ -11,6 +11,7 @@ import json
 import math
 import re
 from collections.abc import Sequence
+from functools import cache
 
 import numpy as np
 
@@ -27,6 +28,24 @@ MOCK_TIME_RANGE = (0.1, 15.0)  # s: DeepPHY's MOCK draws each click time from U(
 MAX_TEXT = 8192
 _FENCE = re.compile(r"```(?:json)?\s*(.*?)```", re.DOTALL | re.IGNORECASE)
 _LINE_COMMENT = re.compile(r"//[^\n]*")
+
+
+MAX_ENUMERATED_CLICKS = 7  # up to 5^7 shifts are enumerated (vectorized); longer plans draw theirs
+SAMPLED_SHIFT_TRIES = 50  # draws per wanted neighbour for longer plans
+
+
+@cache
+def _jitter_grid(n: int) -> np.ndarray:
+    """Every combination of per-click shifts, in itertools.product order."""
+    return np.array(list(itertools.product(JITTERS, repeat=n)))
+
+
+def _valid_shifts(times: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """The shifted time vectors that move something, stay inside 0-15 s and keep the click order."""
+    new = np.round(times + grid, TIME_DECIMALS)
+    ok = grid.any(axis=1) & (new >= 0.0).all(axis=1) & (new <= MAX_TIME).all(axis=1)
+    ok &= (np.diff(new, axis=1) >= 0).all(axis=1)
+    return new[ok]
 
 
 class IPhyrePlan(Action):
@@ -123,16 +142,24 @@ class IPhyreCodec:
     def neighbors(self, action: Action, j: int, rng: np.random.Generator) -> list[IPhyrePlan]:
         """B_delta(a): a subset of the clicks shifted by +-0.5 s or +-1.0 s each, inside 0-15 s, click order kept."""
         plan = self._check(action)
-        times = [c.time for c in plan.clicks]
-        shifted = []
-        for jitter in itertools.product(JITTERS, repeat=len(times)):
-            new = [round(t + d, TIME_DECIMALS) for t, d in zip(times, jitter)]
-            if any(jitter) and all(0.0 <= t <= MAX_TIME for t in new) and all(a <= b for a, b in zip(new, new[1:])):
-                shifted.append(new)
-        if len(shifted) > j:
-            shifted = [shifted[k] for k in sorted(rng.choice(len(shifted), size=j, replace=False))]
+        times = np.array([c.time for c in plan.clicks])
+        if not len(times):
+            return []
+        if len(times) <= MAX_ENUMERATED_CLICKS:
+            shifted = _valid_shifts(times, _jitter_grid(len(times)))
+            if len(shifted) > j:
+                shifted = shifted[np.sort(rng.choice(len(shifted), size=j, replace=False))]
+        else:  # 5^n shifts: draw them instead; the set is far larger than any j
+            found: dict[tuple[float, ...], None] = {}
+            for _ in range(SAMPLED_SHIFT_TRIES * j):
+                if len(found) >= j:
+                    break
+                for new in _valid_shifts(times, rng.choice(JITTERS, size=(1, len(times)))):
+                    found[tuple(new)] = None
+            shifted = np.array(list(found))
         return [
-            IPhyrePlan(clicks=tuple(Click(time=t, index=c.index) for t, c in zip(new, plan.clicks))) for new in shifted
+            IPhyrePlan(clicks=tuple(Click(time=float(t), index=c.index) for t, c in zip(new, plan.clicks)))
+            for new in shifted
         ]
 
     def distance(self, a: Action, b: Action) -> float:
