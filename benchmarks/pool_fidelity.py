@@ -15,6 +15,8 @@ from pathlib import Path
 
 from icprl_envs_pool.physics import BallSystem, default_physics
 
+REFERENCE = Path(__file__).resolve().parents[2] / "shared/reference/pooltool"  # real pooltool's data, dev half
+
 
 def single_shots(path: Path) -> None:
     phys = default_physics()
@@ -34,7 +36,8 @@ def single_shots(path: Path) -> None:
     n = len(cases)
     print(f"single shots ({path.name}, {n} cases)")
     print(f"  both outcomes agree:                 {both}/{n} = {100 * both / n:.1f}%   (target >= 90%)")
-    print(f"  ... where pooltool pots the object:  {potted_both}/{potted} = {100 * potted_both / potted:.1f}%   (target >= 85%)")
+    share = 100 * potted_both / potted
+    print(f"  ... where pooltool pots the object:  {potted_both}/{potted} = {share:.1f}%   (target >= 85%)")
     print(f"  object pocketed-or-not agrees:       {obj}/{n} = {100 * obj / n:.1f}%")
     print(f"  cue scratched-or-not agrees:         {cue}/{n} = {100 * cue / n:.1f}%")
 
@@ -54,7 +57,7 @@ def mock_shots(path: Path, limit: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", type=Path, default=Path(__file__).resolve().parents[2] / "shared/reference/pooltool")
+    parser.add_argument("--reference", type=Path, default=REFERENCE)
     parser.add_argument("--mock-shots", type=int, default=300)
     args = parser.parse_args()
     single_shots(args.reference / "single_shots_dev.json")

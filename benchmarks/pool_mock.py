@@ -55,7 +55,8 @@ def main() -> None:
         std = statistics.stdev(vals) if len(vals) > 1 else float("nan")
         print(f"S.R.@{k}: {statistics.mean(vals):.2f}% (std {std:.2f})")
     print(f"baseline: paper MOCK {PAPER[1]:.2f}% @1, {PAPER[15]:.2f}% @15; pooltool {POOLTOOL[1]:.2f}% @1, "
-          f"{POOLTOOL[15]:.2f}% @15; target 0-6% @1, 35-62% @15 ({args.runs} runs x {len(ids)} games, rules={args.rules})")
+          f"{POOLTOOL[15]:.2f}% @15; target 0-6% @1, 35-62% @15")
+    print(f"({args.runs} runs x {len(ids)} games, rules={args.rules})")
 
 
 if __name__ == "__main__":

@@ -13,12 +13,14 @@ from pathlib import Path
 
 from icprl_envs_pool.physics import BallSystem, default_physics
 
+REFERENCE = Path(__file__).resolve().parents[2] / "shared/reference/pooltool"  # real pooltool's data, dev half
+
 POOLTOOL_SHOTS_PER_S = 38.0  # reference README: 3648 MOCK shots in 96 s of simulate time, after its JIT warm-up
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", type=Path, default=Path(__file__).resolve().parents[2] / "shared/reference/pooltool")
+    parser.add_argument("--reference", type=Path, default=REFERENCE)
     parser.add_argument("--shots", type=int, default=600)
     args = parser.parse_args()
     runs = json.loads((args.reference / "mock_runs_dev.json").read_text())["runs"]
@@ -37,7 +39,8 @@ def main() -> None:
         events += len(result.events)
     total_t, total_n = spent[True] + spent[False], count[True] + count[False]
     rate = total_n / total_t
-    print(f"pool simulator: {rate:.1f} shots/s over {total_n} reference MOCK shots ({events / total_n:.1f} collisions/shot)")
+    print(f"pool simulator: {rate:.1f} shots/s over {total_n} reference MOCK shots "
+          f"({events / total_n:.1f} collisions/shot)")
     print(f"  breaks: {count[True] / spent[True]:.1f} shots/s ({count[True]}); later shots: "
           f"{count[False] / spent[False]:.1f} shots/s ({count[False]})")
     print(f"baseline pooltool 0.6.0: {POOLTOOL_SHOTS_PER_S:.0f} shots/s (after its 25 s first-call compilation); "

@@ -131,10 +131,11 @@ def test_snapshot_restore_is_exact():
 
 def test_reference_task_files_racks_and_single_shot_layouts(tmp_path):
     racks = tmp_path / "racks_dev.json"
-    racks.write_text(json.dumps({"split": "dev", "games": [{"game": 7, "seed": 7, "ball_order": [], "balls": seeded_rack(7)}]}))
+    rack = {"game": 7, "seed": 7, "ball_order": [], "balls": seeded_rack(7)}
+    racks.write_text(json.dumps({"split": "dev", "games": [rack]}))
     layouts = tmp_path / "single_shots_dev.json"
-    layouts.write_text(json.dumps({"layouts": [{"layout": 3, "cue_xy": [0.3, 1.0], "obj_id": "1", "obj_xy": [0.7, 1.55]}],
-                                   "cases": []}))
+    layout = {"layout": 3, "cue_xy": [0.3, 1.0], "obj_id": "1", "obj_xy": [0.7, 1.55]}
+    layouts.write_text(json.dumps({"layouts": [layout], "cases": []}))
     assert PoolEnv(task_file=str(racks), record_keyframes=False).task_ids("test") == ["game-7"]
     env = PoolEnv(task_file=str(layouts), record_keyframes=False)
     env.reset(options={"task_id": "layout-3"})

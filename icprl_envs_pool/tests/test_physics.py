@@ -87,12 +87,12 @@ def test_side_spin_changes_the_cushion_rebound():
 
 
 def test_ball_ball_collision_conserves_momentum_and_loses_energy():
-    v1, w1, v2, w2 = resolve_ball_ball(PHYS, np.array([2.0, 0.3]), np.array([5.0, -3.0, 40.0]), np.zeros(2), np.zeros(3),
-                                       np.array([1.0, 0.0]))
-    assert v1 + v2 == pytest.approx([2.0, 0.3], abs=1e-12)
+    v0, w0 = np.array([2.0, 0.3]), np.array([5.0, -3.0, 40.0])
+    v1, w1, v2, w2 = resolve_ball_ball(PHYS, v0, w0, np.zeros(2), np.zeros(3), np.array([1.0, 0.0]))
+    assert v1 + v2 == pytest.approx(v0, abs=1e-12)
     m, R = PHYS.ball.m, PHYS.ball.R
     energy = lambda v, w: 0.5 * m * (v @ v) + 0.5 * 0.4 * m * R * R * (w @ w)  # noqa: E731
-    assert energy(v1, w1) + energy(v2, w2) < energy(np.array([2.0, 0.3]), np.array([5.0, -3.0, 40.0]))
+    assert energy(v1, w1) + energy(v2, w2) < energy(v0, w0)
 
 
 def test_cushion_restitution_and_friction_limits():
