@@ -76,14 +76,16 @@ def test_training_learns_a_learnable_task_and_saves_safetensors_with_a_card(trai
     assert meta["figures"]["heldout"]["examples"] == 80
 
 
-def test_greedy_is_deterministic_and_temperature_gives_a_spread(trained):
+def test_greedy_is_deterministic_and_temperature_gives_a_spread(trained, tmp_path):
     wm = TorchWorldModel(model=str(trained[0]))
-    image = dot_image(5)
-    greedy = [wm.predict([query(image, "Cell: 6")])[0].p_succ for _ in range(3)]
+    image = dot_image(1)
+    greedy = [wm.predict([query(image, "Cell: 2")])[0].p_succ for _ in range(3)]
     assert len(set(greedy)) == 1
-    hot = [p.p_succ for p in wm.predict([query(image, "Cell: 3", 1.0, seed=s) for s in range(40)])]
-    assert len(set(hot)) > 1 and all(0.0 <= p <= 1.0 for p in hot)
-    assert hot == [p.p_succ for p in wm.predict([query(image, "Cell: 3", 1.0, seed=s) for s in range(40)])]
+    checkpoint.save(WorldModelNet(ModelConfig(channels=8)), tmp_path / "untrained", {})
+    unsure = TorchWorldModel(model=str(tmp_path / "untrained"))  # an uncertain model: its samples must spread
+    hot = [p.p_succ for p in unsure.predict([query(image, "Cell: 3", 1.0, seed=s) for s in range(40)])]
+    assert len(set(hot)) > 3 and all(0.0 <= p <= 1.0 for p in hot)
+    assert hot == [p.p_succ for p in unsure.predict([query(image, "Cell: 3", 1.0, seed=s) for s in range(40)])]
 
 
 def test_a_query_answer_does_not_depend_on_its_batch(trained):
