@@ -44,6 +44,7 @@ MAX_MOCK = 0.6  # candidates MOCK solves more often than this are too easy to ke
 WAIT = CutRopeAction(name="sleep", seconds=5.0)  # ten of these is the longest an agent can wait
 PLAN_SLEEP_SHARE = 0.4
 SPIKE_CLEARANCE = 40.0  # px between a spike and the solution's path
+OM_NOM_CLEARANCE = 60.0  # px between Om Nom's mouth and any pin, active pin, bubble or air cushion (none hides him)
 DEFAULT_CACHE = Path("/tmp/cutrope_candidates.jsonl")
 
 
@@ -119,16 +120,20 @@ def random_play(level: Level, rng: np.random.Generator, actions_wanted: int) -> 
 
 
 def place_om_nom(level_data: dict, plan: list, path: list, rng: np.random.Generator) -> tuple[dict, int] | None:
-    """Om Nom on a point the play's candy passes after its last object action; returns (om_nom, step) or None."""
+    """Om Nom on a point the play's candy passes after its last object action, clear of the level's objects;
+    returns (om_nom, step) or None."""
     last = max((i for i, a in enumerate(plan) if a.name != "sleep"), default=None)
     if last is None:
         return None
     start = (level_data["candy"]["x"], level_data["candy"]["y"])
+    objects = [
+        (o["x"], o["y"]) for kind in ("pins", "active_pins", "bubbles", "air_cushions") for o in level_data.get(kind, [])
+    ]
     spots = [
         (step, x, y)
         for step, x, y, vy in path
         if step >= last and 25 <= x <= WIDTH - 25 and 150 <= y <= HEIGHT - 30 and vy > -40
-        and math.dist((x, y), start) >= 100
+        and math.dist((x, y), start) >= 100 and all(math.dist((x, y), o) >= OM_NOM_CLEARANCE for o in objects)
     ]
     if not spots:
         return None
