@@ -226,8 +226,8 @@ class PhysicsEnv(gymnasium.Env):
     def _parse(self, action: Any) -> tuple[Action | None, str, str | None]:
         """(action, canonical or raw text, error). Accepts action text, a JSON-able dict or an Action."""
         try:
-            if isinstance(action, Action):
-                parsed = action
+            if isinstance(action, Action):  # structured actions are untrusted too: check them through the codec
+                parsed = self.codec.parse(self.codec.format(action))
             elif isinstance(action, (dict, list)):
                 parsed = self.codec.parse(json.dumps(action))
             else:
