@@ -111,6 +111,7 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str, out: Path) ->
     env = registry().make_environment(env_name, **config.env_options.get(env_name, {}))
     annotator = registry().build("annotators", config.annotator)
     rng = np.random.default_rng(derive_seed("curate", config.seed, env_name, task_id))
+    env.reset(options={"task_id": task_id})  # some envs fit their codec to the task (the number of blocks, say)
     solutions = solving_actions(env, task_id, config.cap, rng)
     if not solutions:
         return []

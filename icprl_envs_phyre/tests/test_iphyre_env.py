@@ -102,7 +102,7 @@ def test_reference_file_games_and_their_solutions_load(official):
     ids = official.task_ids("test")
     assert len(ids) == 40 and ids[:4] == ["support", "noisy_support", "support_hinder", "multi_ball_stack"]
     official.reset(options={"task_id": "support"})
-    assert len(official.game_solutions()) == 3
+    assert len(official.solutions(official.task_id)) == 3
     with pytest.raises(KeyError, match="no split 'train'"):
         official.task_ids("train")
 

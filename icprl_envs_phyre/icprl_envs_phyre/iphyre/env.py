@@ -147,7 +147,9 @@ class IPhyreEnv(PhysicsEnv):
             lines.append(f"Red ball {k}: centre ({x:.0f}, {y:.0f}), radius {r:.0f}.")
         return "\n".join(lines)
 
-    def game_solutions(self) -> list[IPhyrePlan]:
-        """The recorded solving plans of the current game at this frame rate (empty when none are known)."""
-        return [IPhyreCodec.plan(p) for p in self.game.solutions.get(str(self.fps), ())]
+    def solutions(self, task_id: str) -> list[str]:
+        """The recorded solving plans of a game at this frame rate, as action texts (empty when none are known)."""
+        game = self.tasks.game(task_id)
+        codec = IPhyreCodec(len(game.params.eliminable_blocks))
+        return [codec.format(IPhyreCodec.plan(p)) for p in game.solutions.get(str(self.fps), ())]
 
