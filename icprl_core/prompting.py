@@ -8,11 +8,46 @@ the choice of images live in one place. Templates use `string.Template` placehol
 from __future__ import annotations
 
 import string
+from functools import cache
+from importlib import resources
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from icprl_core.models import DecisionRequest, HistoryEntry, StepRecord, WorldModelQuery
+from icprl_core.models import DecisionRequest, HistoryEntry, PromptPieces, StepRecord, WorldModelQuery
+
+
+class PromptTemplates:
+    """An env's prompt files, `prompts/<name>.txt` inside its package: `system`, `task`, `action_format`, `vla`, `wm`.
+
+    `pieces(**values)` fills what the env knows (its own placeholders, e.g. `$max_steps`) and leaves the runner's
+    (`$state`, `$history`, `$attempt`, `$max_attempts`, `$action`) for `vla_prompt`/`wm_prompt`.
+    """
+
+    def __init__(self, package: str) -> None:
+        self.package = package
+
+    @cache
+    def template(self, name: str) -> string.Template:
+        text = resources.files(self.package).joinpath("prompts", f"{name}.txt").read_text(encoding="utf-8")
+        return string.Template(text.strip())
+
+    def fill(self, name: str, **values: object) -> str:
+        """A template with some placeholders filled; the others stay (`safe_substitute`)."""
+        return self.template(name).safe_substitute({k: str(v) for k, v in values.items()})
+
+    def pieces(self, action_format: str | None = None, **values: object) -> PromptPieces:
+        system = self.fill("system", **values)
+        task = self.fill("task", **values)
+        action_format = action_format if action_format is not None else self.fill("action_format", **values)
+        shared = {**values, "system": system, "task": task, "action_format": action_format}
+        return PromptPieces(
+            system=system,
+            task=task,
+            action_format=action_format,
+            vla_template=self.fill("vla", **shared),
+            wm_template=self.fill("wm", **shared),
+        )
 
 
 class PromptImage(BaseModel):
