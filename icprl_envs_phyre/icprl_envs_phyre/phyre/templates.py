@@ -246,7 +246,7 @@ def _t16(sy, angle, pad_x, gd):
     green = ball(float(stopper_x - gd / 2 - 4), float(stopper_y - 8 + T / 2 + gd / 2 + 3), gd, "green")
     pad = bar((256 + pad_x) / 2, FLOOR_Y, 256 - pad_x, 0, "purple")
     floor = bar(pad_x / 2, FLOOR_Y, pad_x)
-    return [floor, pad, shelf, bar(float(stopper_x), float(stopper_y - 6), 4, 90), green], green, pad
+    return [floor, pad, shelf, bar(float(stopper_x), float(stopper_y - 5), 6, 90), green], green, pad
 
 
 # 00017: a ball balances on a standing bar under a ceiling; bring the ball down to the purple floor.
