@@ -196,10 +196,10 @@ def bench(**o: Any) -> None:
     for env, s in summary.items():
         k = max(int(x) for x in s["success_rate_at"])
         errors = f", {s['errors']} episodes failed with errors" if s.get("errors") else ""
-        click.echo(
-            f"{env}: S.R.@1 {100 * s['success_rate_at']['1']:.2f}%  S.R.@{k} {100 * s['success_rate_at'][str(k)]:.2f}%"
-            f"  ({s['episodes']} episodes, {s['runs']} runs{errors})"
-        )
+        rates = f"S.R.@1 {100 * s['success_rate_at']['1']:.2f}%"
+        if k > 1:
+            rates += f"  S.R.@{k} {100 * s['success_rate_at'][str(k)]:.2f}%"
+        click.echo(f"{env}: {rates}  ({s['episodes']} episodes, {s['runs']} runs{errors})")
     click.echo(f"results in {out}/ (episodes.jsonl, summary.json, summary.md, success_vs_attempts.png)")
 
 
