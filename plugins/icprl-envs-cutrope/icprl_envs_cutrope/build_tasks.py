@@ -35,7 +35,7 @@ SEED = 20260
 BOX_SIZES = {1: 18, 2: 18, 3: 18, 4: 17, 5: 17}  # 88 levels, as DeepPHY played
 TARGET_MOCK = 0.1136  # the paper's MOCK success rate on Cut the Rope
 SPIKES = {1: 1, 2: 2, 3: 1, 4: 1, 5: 3}  # spike bars tried per box (in 70 % of the candidates)
-POOL = 4  # candidates kept per level wanted, to choose from
+POOL = 6  # candidates kept per level wanted, to choose from
 MOCK_ROLLOUTS = 24
 HOLDOUT_ROLLOUTS = 24  # the fresh MOCK estimate of a chosen candidate, on seeds HOLDOUT_SEED + k
 HOLDOUT_SEED = 1_000_000
@@ -341,7 +341,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="candidate cache (JSON lines), resumable")
     parser.add_argument("--seeds", help="A:B: only make candidates A..B-1 of every box into the cache (parallel runs)")
-    parser.add_argument("--max-candidates", type=int, default=800, help="candidates tried per box at most")
+    parser.add_argument("--max-candidates", type=int, default=1600, help="candidates tried per box at most")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / TASK_FILE)
     args = parser.parse_args()
     seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None
