@@ -1,4 +1,4 @@
-"""Builds the shipped task set: 88 levels in five boxes of rising difficulty, each with a recorded solution.
+"""Builds the shipped task set: 88 levels in five boxes (each brings in a mechanic), each with a recorded solution.
 
     nice -n 15 python -m icprl_envs_cutrope.build_tasks [--cache FILE] [--seeds A:B]
 
