@@ -1,8 +1,8 @@
-"""Build the project's 100 pool games: seeded racks (seed = game number) and a recorded solution for each, found by
-the rollout solver. Deterministic; resumable (games already in the output are kept while their solutions still
+"""Build the project's pool games: seeded racks (seed = game number) and a recorded solution for each, found by
+the rollout solver. Games 0-99 are the `test` split (the benchmark's 100 games), 100-199 the `train` split. Deterministic; resumable (games already in the output are kept while their solutions still
 replay) and splittable by range.
 
-    python -m icprl_envs_pool.build_tasks [--games 100] [--start 0] [--stop 100] [--out PATH]
+    python -m icprl_envs_pool.build_tasks [--games 200] [--start 0] [--stop 200] [--out PATH]
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from icprl_envs_pool.solver import play, solve
 from icprl_envs_pool.tasks import GAMES_FILE, seeded_rack
 
 SOLVER_SEED = 7_000_000  # the solver's rollouts for game g use seed SOLVER_SEED + g
+TEST_GAMES = 100  # games below this number are the test split, the rest train
 
 
 def _read(path: Path) -> dict[int, dict]:
@@ -27,15 +28,16 @@ def _read(path: Path) -> dict[int, dict]:
 
 
 def _write(path: Path, games: dict[int, dict]) -> None:
-    ids = [f"game-{g}" for g in sorted(games)]
-    doc = {"source": "icprl_envs_pool.build_tasks", "max_shots": 15, "splits": {"test": ids},
+    splits = {"test": [f"game-{g}" for g in sorted(games) if g < TEST_GAMES],
+              "train": [f"game-{g}" for g in sorted(games) if g >= TEST_GAMES]}
+    doc = {"source": "icprl_envs_pool.build_tasks", "max_shots": 15, "splits": splits,
            "games": [games[g] for g in sorted(games)]}
     path.write_bytes(gzip.compress(json.dumps(doc, separators=(",", ":")).encode(), mtime=0))
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--games", type=int, default=100)
+    parser.add_argument("--games", type=int, default=200)
     parser.add_argument("--start", type=int, default=0)
     parser.add_argument("--stop", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path(str(resources.files("icprl_envs_pool").joinpath(GAMES_FILE))))

@@ -38,6 +38,9 @@ def test_make_by_name_and_gym_id():
     assert isinstance(env, PoolEnv) and env.protocol.max_attempts == 15 and not env.protocol.resets_between_attempts
     assert env.protocol.default_strategy == "lcb" and env.protocol.horizon == "multi_step"
     assert len(env.task_ids("test")) == 100 and env.task_ids("test")[0] == "game-0"
+    assert len(env.task_ids("train")) == 100 and not set(env.task_ids("train")) & set(env.task_ids("test"))
+    with pytest.raises(KeyError):
+        env.task_ids("within-test")
     assert isinstance(gymnasium.make("icprl_envs_pool:icprl/Pooltool-v0").unwrapped, PoolEnv)
 
 
