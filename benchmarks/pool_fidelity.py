@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 
 from icprl_envs_pool.physics import BallSystem, default_physics
+from icprl_envs_pool.rules import judge
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared/reference/pooltool"  # real pooltool's data, dev half
 
@@ -46,13 +47,18 @@ def mock_shots(path: Path, limit: int) -> None:
     phys = default_physics()
     runs = json.loads(path.read_text())["runs"]
     shots = [s for run in runs for g in run["games"] for s in g["shots"]][:limit]
-    same = 0
+    same = verdicts = 0
     for s in shots:
         system = BallSystem(phys, s["balls_before"])
         system.strike(s["V0"], s["phi"], s["a"], s["b"])
-        same += {b for b, _, _ in system.simulate().pocketed} == {p["ball"] for p in s["pocketed"]}
+        result = system.simulate()
+        if {b for b, _, _ in result.pocketed} == {p["ball"] for p in s["pocketed"]}:
+            same += 1
+            verdict = judge(result, list(s["balls_before"]), break_shot=s["shot"] == 1)
+            verdicts += (verdict.legal, verdict.reason) == (s["pooltool_legal"], s["pooltool_reason"])
     print(f"reference MOCK shots ({path.name}, first {len(shots)}): same pocketed set {same}/{len(shots)} = "
-          f"{100 * same / len(shots):.1f}%")
+          f"{100 * same / len(shots):.1f}%; of those, same 9-ball verdict and reason as pooltool's ruleset "
+          f"{verdicts}/{same} = {100 * verdicts / same:.1f}%")
 
 
 def main() -> None:
