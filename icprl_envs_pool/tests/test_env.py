@@ -44,7 +44,7 @@ def test_make_by_name_and_gym_id():
     assert isinstance(gymnasium.make("icprl_envs_pool:icprl/Pooltool-v0").unwrapped, PoolEnv)
 
 
-def test_recorded_solutions_replay_and_no_break_alone_wins():
+def test_recorded_solutions_replay_and_win_on_their_last_shot():
     env = PoolEnv(record_keyframes=False)
     for task_id in env.task_ids("test")[:2]:
         env.reset(options={"task_id": task_id})
