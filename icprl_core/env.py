@@ -157,11 +157,15 @@ class PhysicsEnv(gymnasium.Env):
             raise RuntimeError("this episode has ended: call reset() before stepping again")
         parsed, text, error = self._parse(action)
         self._steps += 1
+        outcome = None
         if parsed is not None:
-            outcome = self._apply(parsed)
-        elif self.protocol.max_steps_per_attempt > 1:
+            try:
+                outcome = self._apply(parsed)
+            except InvalidAction as exc:  # only the live state can tell (an object already used up, say)
+                parsed, error = None, str(exc)
+        if outcome is None and self.protocol.max_steps_per_attempt > 1:
             outcome = self._idle()  # the world runs on for the step's window as if nothing were done
-        else:
+        elif outcome is None:
             outcome = StepOutcome(progress=self._progress())
         self._actions.append(parsed)
         self._observation = None

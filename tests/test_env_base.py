@@ -74,3 +74,18 @@ def test_stepping_an_ended_episode_is_refused_and_act_does_not_render():
     assert terminated and not rendered and info["valid"]
     with pytest.raises(RuntimeError, match="ended"):
         env.step("Angle: 45, Power: 3")
+
+
+def test_an_action_only_the_live_state_refuses_is_an_invalid_step():
+    from icprl_core import InvalidAction
+
+    class Picky(TossEnv):
+        def _apply(self, action):
+            if action.power == 5:
+                raise InvalidAction("power 5 is used up")
+            return super()._apply(action)
+
+    env = Picky(mode="steps")
+    env.reset(options={"task_id": "toss-01"})
+    *_, terminated, truncated, info = env.step("Angle: 45, Power: 5")
+    assert not info["valid"] and info["error"] == "power 5 is used up" and not terminated
