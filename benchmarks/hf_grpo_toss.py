@@ -11,7 +11,6 @@ steps (the baseline is the untrained model's first steps, measured in the same r
 from __future__ import annotations
 
 import argparse
-import functools
 import pathlib
 import sys
 import tempfile
@@ -29,9 +28,7 @@ def ensure_toss() -> None:
         sys.path.insert(0, str(ROOT / "tests" / "plugins" / "icprl-testenv"))
         import icprl_testenv.plugin as toss_plugin
 
-        toss_plugin.icprl_register_environments(
-            register=functools.partial(reg._register, "environments", "testenv", "icprl-testenv", "test")
-        )
+        reg.register_plugin(toss_plugin, "testenv", "icprl-testenv")
 
 
 def main() -> None:

@@ -98,9 +98,18 @@ class Registry:
         self.plugin_manager.register(plugin, name=name)
         self._origin[name] = (distribution, version)
 
-    def _collect(self, kind: str) -> None:
+    def register_plugin(self, plugin: Any, name: str, distribution: str = "(in-process)", version: str = "") -> None:
+        """Add a plugin object from code, as if an installed entry point named `name` had loaded it (for scripts
+        and notebooks that define components without packaging them)."""
+        self.add_plugin(plugin, name, distribution, version)
+        for kind in KINDS:
+            self._collect(kind, only=name)
+
+    def _collect(self, kind: str, only: str | None = None) -> None:
         hook = getattr(self.plugin_manager.hook, f"icprl_register_{kind}")
         for impl in reversed(hook.get_hookimpls()):  # registration order
+            if only is not None and impl.plugin_name != only:
+                continue
             distribution, version = self._origin.get(impl.plugin_name, ("?", "?"))
             register = functools.partial(self._register, kind, impl.plugin_name, distribution, version)
             try:

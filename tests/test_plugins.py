@@ -63,3 +63,16 @@ def test_a_third_party_strategy_is_usable_by_name(plugin_venv: PluginVenv, tmp_p
 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["toss"]["strategy"] == "optimist" and summary["toss"]["world_model"] == "oracle"
+
+
+def test_a_plugin_object_can_be_registered_in_process():
+    import icprl_testenv.plugin as toss_plugin
+
+    from icprl_core.plugins import Registry
+
+    reg = Registry()
+    reg.register_plugin(toss_plugin, "testenv", "icprl-testenv")
+    assert reg.get("environments", "toss").distribution == "icprl-testenv"
+    assert "optimist" in reg.names("scoring_strategies")
+    env = reg.make_environment("toss")
+    assert env.task_ids("test")

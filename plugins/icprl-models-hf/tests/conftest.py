@@ -38,7 +38,6 @@ def prompt_with_history():
 @pytest.fixture(scope="session")
 def toss():
     """The core's throwaway `toss` env (short prompts, enumerable actions), registered in-process if not installed."""
-    import functools
     import pathlib
     import sys
 
@@ -49,7 +48,5 @@ def toss():
         sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[3] / "tests" / "plugins" / "icprl-testenv"))
         import icprl_testenv.plugin as toss_plugin
 
-        toss_plugin.icprl_register_environments(
-            register=functools.partial(reg._register, "environments", "testenv", "icprl-testenv", "test")
-        )
+        reg.register_plugin(toss_plugin, "testenv", "icprl-testenv")
     return "toss"
