@@ -85,3 +85,12 @@ def test_snapshot_restore_reproduces_the_attempt(env):
     env.restore(snap)
     _, _, _, _, again = env.step("Cell: 20, Radius: 5")
     assert first["solved"] == again["solved"] and first["simulation_steps"] == again["simulation_steps"]
+
+
+def test_recorded_solutions_are_action_texts_that_solve():
+    env = PhyreEnv()
+    task_id = env.task_ids("train")[0]
+    texts = env.solutions(task_id)
+    assert texts and all(t.startswith("Cell: ") for t in texts)
+    env.reset(options={"task_id": task_id})
+    assert env.step(texts[0])[4]["solved"]

@@ -63,6 +63,10 @@ class PhyreEnv(PhysicsEnv):
     def task_ids(self, split: str = "test") -> list[str]:
         return split_ids(self.tasks, split, self.fold)
 
+    def solutions(self, task_id: str) -> list[str]:
+        """The discretized actions the project's solver recorded as solving the task (reference tasks have none)."""
+        return [self.codec.format(CellAction(cell=c, radius=r)) for c, r in self._by_id[task_id].solving_actions]
+
     def simulator(self, task_id: str) -> TaskSimulator:
         """The (cached) simulator of a task, for solvers and oracles."""
         if task_id not in self._simulators:
