@@ -2,37 +2,15 @@
 
 from __future__ import annotations
 
-import string
-from functools import cache
-from importlib import resources
-
 from icprl_core.models import PromptPieces
+from icprl_core.prompting import PromptTemplates
 
-
-@cache
-def template(name: str) -> string.Template:
-    """The template `prompts/<name>.txt`."""
-    text = resources.files(__package__).joinpath("prompts", f"{name}.txt").read_text(encoding="utf-8")
-    return string.Template(text.strip())
-
-
-def fill(name: str, **values: object) -> str:
-    """A template with some placeholders filled; the others stay for the runner (`safe_substitute`)."""
-    return template(name).safe_substitute({k: str(v) for k, v in values.items()})
+TEMPLATES = PromptTemplates(__package__)
+fill = TEMPLATES.fill
 
 
 def prompt_pieces(goal: str = "make the green object touch the goal object.") -> PromptPieces:
     """The env's `PromptPieces`: system, task and action format filled in, the VLA and WM templates left with their
     placeholders ($state, $history, $attempt, $max_attempts, $action) for the runner. The task's own goal sentence
     reaches the model through $state."""
-    system = fill("system")
-    task = fill("task", goal=goal[:1].upper() + goal[1:])
-    action_format = fill("action_format")
-    shared = {"system": system, "task": task, "action_format": action_format}
-    return PromptPieces(
-        system=system,
-        task=task,
-        action_format=action_format,
-        vla_template=fill("vla", **shared),
-        wm_template=fill("wm", **shared),
-    )
+    return TEMPLATES.pieces(goal=goal[:1].upper() + goal[1:])
