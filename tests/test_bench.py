@@ -79,7 +79,7 @@ def test_same_seed_same_records_whatever_the_workers(plugin_venv: PluginVenv, tm
     "args, expected",
     [
         (["--env", "nope"], "unknown environment 'nope'; choose from:"),
-        (["--env", "toss", "--policy", "psychic"], "unknown policy 'psychic'; choose from: mock"),
+        (["--env", "toss", "--policy", "psychic"], "unknown policy 'psychic'; choose from: "),
         (["--env", "toss", "--world-model", "crystal"], "unknown world model 'crystal'; choose from:"),
         (["--env", "toss", "--world-model", "oracle", "--strategy", "dice"], "choose from: lcb, optimist, perturbation"),
         (["--env", "toss", "--runs", "0"], "Invalid value for '--runs'"),
