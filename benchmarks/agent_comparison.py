@@ -1,0 +1,60 @@
+"""The paper's agent rows on one env, in one invocation: MOCK policy-only, MOCK + oracle world model, MOCK + torch
+world model (PUCT search, the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each and the
+ratios to MOCK policy-only, the baseline measured in the same run.
+
+    python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+from icprl_core.bench import BenchConfig, run_bench
+from icprl_core.models import AgentConfig, SearchConfig
+from icprl_core.report import merge_report
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--env", default="phyre")
+    parser.add_argument("--split", default="test")
+    parser.add_argument("--tasks", type=int, default=None)
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--strategy", default="auto")
+    parser.add_argument("--invalid-share", type=float, default=0.0, help="MOCK's share of unparseable answers")
+    parser.add_argument("--world-models", default="oracle,torch")
+    parser.add_argument("--samples", type=int, default=32)
+    parser.add_argument("--budget", type=int, default=32)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    out = args.out or Path(tempfile.mkdtemp(prefix="icprl-agents-"))
+    mock = {"invalid_share": args.invalid_share}
+    agents = [AgentConfig(policy="mock", policy_options=mock)] + [
+        AgentConfig(policy="mock", policy_options=mock, world_model=wm, strategy=args.strategy,
+                    search=SearchConfig(samples=args.samples, budget=args.budget))
+        for wm in args.world_models.split(",") if wm
+    ]
+    rows, dirs = [], []
+    for agent in agents:
+        label = agent.policy + (f"+{agent.world_model}" if agent.world_model else "")
+        config = BenchConfig(envs=[args.env], split=args.split, tasks=args.tasks, runs=args.runs,
+                             workers=args.workers, agent=agent)
+        summary = run_bench(config, out / label, resume=(out / label / "config.json").exists())[args.env]
+        k = max(int(x) for x in summary["success_rate_at"])
+        rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, summary))
+        dirs.append(out / label)
+    base1, basek = rows[0][1], rows[0][2]
+    print(f"{args.env}, split {args.split}, {rows[0][4]['episodes']} episodes per agent ({args.runs} runs)")
+    for label, sr1, srk, k, _ in rows:
+        r1 = f"{sr1 / base1:.1f}x" if base1 else "n/a"
+        rk = f"{srk / basek:.2f}x" if basek else "n/a"
+        print(f"  {label:<12} S.R.@1 {100 * sr1:6.2f}% ({r1} MOCK)   S.R.@{k} {100 * srk:6.2f}% ({rk} MOCK)")
+    table, plot = merge_report(dirs, out)
+    print(f"table {table}, plot {plot}")
+
+
+if __name__ == "__main__":
+    main()
