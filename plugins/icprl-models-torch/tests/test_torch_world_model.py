@@ -118,3 +118,11 @@ def test_a_folder_that_is_not_a_checkpoint_is_refused(tmp_path):
     (tmp_path / "ok" / "model.safetensors").write_bytes(b"not safetensors")
     with pytest.raises(Exception):
         TorchWorldModel(model=str(tmp_path / "ok"))
+
+
+def test_the_shipped_checkpoint_loads_and_answers():
+    wm = TorchWorldModel()
+    assert wm.meta["figures"]["heldout"]["auroc"] >= 0.75  # what the model card claims, as trained
+    image = np.full((256, 256, 3), 255, np.uint8)
+    p = wm.predict([query(image, "Cell: 27, Radius: 3")])[0].p_succ
+    assert 0.0 <= p <= 1.0
