@@ -69,7 +69,8 @@ class Agent:
 
     def _search(self, request: DecisionRequest, samples: list[str]) -> DecisionGen:
         codec, config, strategy = request.codec, self.config, self.strategy
-        found = candidates_from_samples([canonical(codec, s) for s in samples])
+        parsed = [canonical(codec, s) for s in samples]  # each sample parsed once
+        found = candidates_from_samples(parsed)
         if not found.actions:
             return Decision(samples[0], {"stop": "no_valid_sample", "samples": len(samples)})
         actions = [codec.parse(text) for text in found.actions]
@@ -104,7 +105,7 @@ class Agent:
             found.actions[result.chosen],
             {
                 "candidates": len(found.actions),
-                "valid_samples": sum(1 for s in samples if canonical(codec, s) is not None),
+                "valid_samples": sum(1 for text in parsed if text is not None),
                 "chosen_q": result.q[result.chosen],
                 "iterations": len(result.picks),
                 "stop": result.stop,

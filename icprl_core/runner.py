@@ -120,13 +120,8 @@ def play_episode(
         history.append(
             HistoryEntry(
                 attempt=k,
-                action_text=attempt.action_text,
-                valid=attempt.valid,
-                error=attempt.error,
-                solved=False,
-                progress=attempt.progress,
-                outcome=attempt.outcome,
                 keyframes=list(keyframes),
+                **attempt.model_dump(include={"action_text", "valid", "error", "solved", "progress", "outcome"}),
             )
         )
         for i in range(max(0, len(history) - history_images)):
