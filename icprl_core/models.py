@@ -43,13 +43,16 @@ class BenchmarkProtocol(BaseModel):
 
 
 class Observation(BaseModel):
-    """What an agent sees at a decision point: the raw image, the annotated image (grid, ids) and a short text state."""
+    """What an agent sees at a decision point: the raw image, the annotated image (grid, ids), a short text state and,
+    in multi-step envs, the image the attempt began with."""
 
     model_config = ConfigDict(arbitrary_types_allowed=True, frozen=True)
 
     image: np.ndarray
     annotated: np.ndarray
     text: str
+    initial: np.ndarray | None = None
+    """The scene as the attempt began, for multi-step envs whose live image changes within an attempt."""
 
 
 class StepRecord(BaseModel):

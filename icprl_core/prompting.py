@@ -93,7 +93,10 @@ def steps_text(steps: list[StepRecord]) -> str:
 
 def _observation_images(request: DecisionRequest) -> list[PromptImage]:
     obs = request.observation
-    return [
+    images = []
+    if obs.initial is not None:  # a multi-step env: where the attempt began, beside where it is now
+        images.append(PromptImage(label="the scene at the start of this attempt", pixels=obs.initial, keep=True))
+    return images + [
         PromptImage(label="the current scene", pixels=obs.image, keep=True),
         PromptImage(label="the current scene, annotated", pixels=obs.annotated, keep=True),
     ]

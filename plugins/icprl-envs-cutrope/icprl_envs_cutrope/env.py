@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
-from icprl_core.models import BenchmarkProtocol
+from icprl_core.models import BenchmarkProtocol, Observation
 
 from icprl_envs_cutrope.codec import CutRopeAction, CutRopeCodec, SceneView
 from icprl_envs_cutrope.levels import HEIGHT, WIDTH, Level
@@ -46,6 +46,7 @@ class CutRopeEnv(PhysicsEnv):
         self.solutions = {s.level_id: list(s.actions) for s in task_set.solutions}
         self.world: CutRopeWorld | None = None
         self.codec = CutRopeCodec(self._scene_view)
+        self._initial: tuple[str, np.ndarray] | None = None  # (level id, its first frame), drawn once per level
 
     # ---- PhysicsEnv ----------------------------------------------------------------------------------------------
     def task_ids(self, split: str = "test") -> list[str]:
@@ -90,7 +91,22 @@ class CutRopeEnv(PhysicsEnv):
             lines.append(state.cause)
         return "\n".join(lines)
 
+    @property
+    def observation(self) -> Observation:
+        """The base observation plus the attempt's first frame: the live image moves on from step to step."""
+        obs = super().observation
+        if obs.initial is None:
+            obs = obs.model_copy(update={"initial": self._initial_frame()})
+            self._observation = obs
+        return obs
+
     # ---- this env ------------------------------------------------------------------------------------------------
+    def _initial_frame(self) -> np.ndarray:
+        """The raw screenshot of the level's start (a fresh world, so it holds after `restore` too)."""
+        if self._initial is None or self._initial[0] != self.task_id:
+            self._initial = (self.task_id, render_world(CutRopeWorld(self._levels[self.task_id])))
+        return self._initial[1]
+
     def _step(self, action: CutRopeAction | None) -> StepOutcome:
         """One step's window, rendering only the keyframes; those after an early end repeat the final state."""
         world = self.world

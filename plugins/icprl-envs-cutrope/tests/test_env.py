@@ -8,6 +8,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import icprl_core
+from icprl_core.models import DecisionRequest
+from icprl_core.prompting import vla_prompt
 from icprl_envs_cutrope import GYM_ID
 from icprl_envs_cutrope.env import CutRopeEnv
 from icprl_envs_cutrope.play import WINDOW
@@ -41,6 +43,21 @@ def test_observation_has_raw_annotated_and_text(demo):
     assert "Ropes holding the candy: Pin 1, Pin 2." in obs.text
     for piece in ("$state", "$history", "$action"):
         assert piece in demo.protocol.prompts.vla_template + demo.protocol.prompts.wm_template
+
+
+def test_every_observation_carries_the_attempts_first_frame(demo):
+    start = demo.observation
+    assert start.initial is not None and np.array_equal(start.initial, start.image)
+    demo.step("[cut_pin(id=1)]")
+    after = demo.observation
+    assert np.array_equal(after.initial, start.image) and not np.array_equal(after.image, start.image)
+    snap = demo.snapshot()
+    demo.reset(options={"task_id": "demo-01"})
+    demo.restore(snap)
+    assert np.array_equal(demo.observation.initial, start.image)
+    prompt = vla_prompt(DecisionRequest(
+        env="cutrope", task_id="demo-01", protocol=demo.protocol, observation=demo.observation, attempt=1, seed=0))
+    assert prompt.images[0].label == "the scene at the start of this attempt"
 
 
 def test_a_valid_step_runs_the_window_and_gives_five_keyframes(demo):
