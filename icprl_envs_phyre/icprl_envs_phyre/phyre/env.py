@@ -12,6 +12,7 @@ import numpy as np
 
 from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
 from icprl_core.models import Action, BenchmarkProtocol
+from icprl_core.protocols import InvalidAction
 
 from icprl_envs_phyre.phyre.codec import GRID, BallAction, CellAction, PhyreCodec
 from icprl_envs_phyre.phyre.physics import SUCCESS_STEPS, TIME_STEP
@@ -80,11 +81,8 @@ class PhyreEnv(PhysicsEnv):
         if not isinstance(action, (CellAction, BallAction)):
             raise TypeError(f"not a phyre action: {type(action).__name__}")
         evaluation = self.simulator(self.task.task_id).evaluate(action.normalized(), record_poses=self.record_keyframes)
-        if not evaluation.valid:
-            return StepOutcome(
-                events=[f"The ball could not be placed: {evaluation.error}."],
-                info={"valid": False, "error": evaluation.error},
-            )
+        if not evaluation.valid:  # well-formed, but PHYRE would not simulate it: an invalid action
+            raise InvalidAction(evaluation.error)
         result, ball = evaluation.result, evaluation.ball
         events = [f"A red ball of radius {ball.radius} px was placed at ({ball.x}, {ball.y}) px."]
         if result.first_touch_step is None:
