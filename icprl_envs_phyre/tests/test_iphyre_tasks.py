@@ -1,6 +1,7 @@
 """The project's own 40 games: groups, split, and recorded solutions that the simulator confirms; the loaders."""
 
 import gzip
+import itertools
 import json
 import sys
 import types
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from icprl_envs_phyre.iphyre.build_tasks import variant
+from icprl_envs_phyre.iphyre.build_tasks import PAPER_MOCK, TEST_PER_GROUP, choose_test, expected_mock, variant
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec
 from icprl_envs_phyre.iphyre.env import IPhyreEnv
 from icprl_envs_phyre.iphyre.physics import World, run_plan
@@ -29,8 +30,37 @@ def test_forty_games_in_four_groups_of_ten_split_train_test(own):
     train, test = own.split("train"), own.split("test")
     assert len(train) == len(test) == 20 and not set(train) & set(test)
     assert [own.game(n).group for n in test[:4]] == list(GROUPS)  # round-robin over the groups
+    assert all(sum(own.game(n).group == g for n in test) == TEST_PER_GROUP for g in GROUPS)
     with pytest.raises(KeyError, match="no split"):
         own.split("validation")
+
+
+def test_the_stored_test_split_is_the_rules_choice(own):
+    """The data file's split is what `choose_test` picks from the stored MOCK rates (so a rebuild reproduces it)."""
+    assert sorted(own.split("test")) == sorted(choose_test(list(own.games)))
+
+
+def _cost(games, names):
+    at1, at10 = expected_mock([g.mock_success_rate for g in games if g.name in names])
+    return (at1 / PAPER_MOCK[0] - 1) ** 2 + (at10 / PAPER_MOCK[1] - 1) ** 2
+
+
+def test_choose_test_finds_the_split_closest_to_the_papers_mock(own):
+    """Against brute force on a small pool: 4 groups of 6 games with random rates (6^4 choices)."""
+    rng = np.random.default_rng(3)
+    base = own.games[0]
+    games = [
+        base.model_copy(update={"name": f"{g}_{k}", "group": g, "mock_success_rate": int(rng.integers(0, 101)) / 200})
+        for g in GROUPS
+        for k in range(6)
+    ]
+    picked = choose_test(games)
+    groups = [[x.name for x in games if x.group == g] for g in GROUPS]
+    best = min(
+        _cost(games, set(itertools.chain(*choice)))
+        for choice in itertools.product(*(itertools.combinations(m, TEST_PER_GROUP) for m in groups))
+    )
+    assert len(picked) == 4 * TEST_PER_GROUP and _cost(games, set(picked)) == pytest.approx(best, abs=1e-12)
 
 
 @pytest.mark.parametrize("fps", ["10", "60"])
