@@ -13,7 +13,7 @@ one file each, so a build resumes and can be split with `--only` (which writes n
 
 The test split is 5 games per group, chosen so that MOCK's expected figures on it, from each game's stored rate p,
 (S.R.@1 = mean p, S.R.@10 = mean 1 - (1 - p)^10), are closest to the paper's MOCK row (23.33 %, 53.33 %): of all
-252^4 choices, the one with the least sum of squared relative errors (an exact search, about a second).
+252^4 choices, the one with the least sum of squared relative errors (an exact search, about 2 s).
 """
 
 from __future__ import annotations
@@ -210,15 +210,15 @@ def choose_test(games: list[Game]) -> list[str]:
     target1, target10 = PAPER_MOCK
     best = (math.inf, 0, 0)
     for total in np.unique(wins_b):
-        members = np.flatnonzero(wins_b == total)
-        members = members[np.argsort(s_b[members], kind="stable")]
-        at = np.searchsorted(s_b[members], target10 * n - s_a)
+        same = np.flatnonzero(wins_b == total)
+        same = same[np.argsort(s_b[same], kind="stable")]
+        at = np.searchsorted(s_b[same], target10 * n - s_a)
         err1 = ((wins_a + total) / (MOCK_SAMPLES * n) / target1 - 1.0) ** 2
-        for k in (np.maximum(at - 1, 0), np.minimum(at, len(members) - 1)):
-            cost = err1 + ((s_a + s_b[members[k]]) / n / target10 - 1.0) ** 2
+        for k in (np.maximum(at - 1, 0), np.minimum(at, len(same) - 1)):
+            cost = err1 + ((s_a + s_b[same[k]]) / n / target10 - 1.0) ** 2
             i = int(np.argmin(cost))
             if cost[i] < best[0]:
-                best = (float(cost[i]), i, int(members[k[i]]))
+                best = (float(cost[i]), i, int(same[k[i]]))
     _, i, j = best
     shape = [len(c) for c, _, _ in per_group]
     picks = np.unravel_index(i, shape[:half]) + np.unravel_index(j, shape[half:])
