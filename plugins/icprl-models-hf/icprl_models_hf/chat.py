@@ -7,7 +7,6 @@ reads the reply tokens at the right end of each row.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import pathlib
 from collections.abc import Sequence
@@ -19,7 +18,9 @@ import transformers
 from PIL import Image
 from transformers import AutoImageProcessor, AutoModelForImageTextToText, AutoProcessor, AutoTokenizer, LogitsProcessor
 
+from icprl_core.plugins import RegistryError
 from icprl_core.prompting import Prompt
+from icprl_core.seeds import derive_seed
 
 # Qwen2.5-VL's chat layout (system, user with images, assistant), for a tokenizer that ships without a template.
 QWEN_CHAT_TEMPLATE = (
@@ -32,6 +33,15 @@ QWEN_CHAT_TEMPLATE = (
     "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
 )
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
+
+
+class BadOption(RegistryError, ValueError):
+    """A backend option that cannot be honoured here (no GPU, unknown dtype, no model folder): a `RegistryError`, so
+    `icprl bench` reports it in one line instead of a traceback."""
+
+
+class ModelNotFound(BadOption, FileNotFoundError):
+    """No model folder at the given path or cached repo id."""
 
 
 class ContextOverflow(ValueError):
@@ -49,8 +59,26 @@ def resolve_model_path(name: str | pathlib.Path) -> pathlib.Path:
         except Exception:  # not cached: report the name as given below
             path = pathlib.Path(name)
     if not (path / "config.json").exists():
-        raise FileNotFoundError(f"no model at {name} (expected a folder with config.json, or a cached repo id)")
+        raise ModelNotFound(f"no model at {name} (expected a folder with config.json, or a cached repo id)")
     return path
+
+
+def resolve_device(name: str) -> torch.device:
+    """The torch device for a `device` option, refused with one line when it is not there (no GPU, say)."""
+    try:
+        device = torch.device(name)
+    except RuntimeError:
+        raise BadOption(f"device must be cpu, cuda or cuda:N, got {name!r}") from None
+    if device.type == "cuda":
+        if not torch.cuda.is_available():
+            build = f"built for CUDA {torch.version.cuda}" if torch.version.cuda else "a CPU-only build"
+            raise BadOption(f"device {name!r}: torch sees no CUDA GPU here (torch {torch.__version__}, {build}); "
+                            "use device=cpu")
+        if device.index is not None and device.index >= torch.cuda.device_count():
+            raise BadOption(f"device {name!r}: only {torch.cuda.device_count()} CUDA GPU(s) here")
+    elif device.type != "cpu":
+        raise BadOption(f"device must be cpu, cuda or cuda:N, got {name!r}")
+    return device
 
 
 def load_processor(path: pathlib.Path):
@@ -101,13 +129,18 @@ def messages(prompt: Prompt) -> list[dict]:
 
 
 class PerRowSampling(LogitsProcessor):
-    """Temperature and top-p per row, so one `generate` serves queries at different temperatures.
+    """Temperature, top-p and the draw itself per row, each row from its own `torch.Generator`.
 
-    A row at temperature 0 keeps only its argmax (greedy) inside the same sampling call."""
+    A row's tokens depend only on its own seed and its own logits, never on which other rows share the `generate`
+    call (batching, workers, resume). The returned scores keep only the drawn token, so `generate` runs greedy over
+    them; a row at temperature 0 keeps its argmax."""
 
-    def __init__(self, temperatures: torch.Tensor, top_p: float) -> None:
+    def __init__(self, temperatures: torch.Tensor, top_p: float, generators: Sequence[torch.Generator]) -> None:
+        if len(generators) != len(temperatures):
+            raise ValueError("need one generator per row")
         self.temperatures = temperatures
         self.top_p = top_p
+        self.generators = list(generators)
 
     def __call__(self, input_ids: torch.LongTensor, scores: torch.FloatTensor) -> torch.FloatTensor:
         scores = scores.float()
@@ -119,9 +152,13 @@ class PerRowSampling(LogitsProcessor):
             drop_sorted = cumulative - ordered.softmax(-1) > self.top_p  # keep the token that crosses top_p
             drop = torch.zeros_like(drop_sorted).scatter(-1, order, drop_sorted)
             scaled = scaled.masked_fill(drop, float("-inf"))
-        best = scores.argmax(-1, keepdim=True)
-        only_best = torch.full_like(scaled, float("-inf")).scatter(-1, best, 0.0)
-        return torch.where(greedy[:, None], only_best, scaled)
+        cdf = scaled.softmax(-1).cumsum(-1)
+        # inverse-CDF draw: one uniform per row from the row's own generator; side="right" never picks a 0-mass token
+        u = torch.stack([torch.rand((), generator=g) for g in self.generators]).to(cdf.device)
+        drawn = torch.searchsorted(cdf, (u[:, None] * cdf[:, -1:]).contiguous(), right=True)
+        drawn = drawn.clamp(max=scores.shape[-1] - 1)
+        choice = torch.where(greedy[:, None], scores.argmax(-1, keepdim=True), drawn)
+        return torch.full_like(scores, float("-inf")).scatter(-1, choice, 0.0)
 
 
 class ChoiceConstraint(LogitsProcessor):
@@ -167,9 +204,9 @@ class ChatModel:
         max_images: int | None = None,
     ) -> None:
         if dtype not in DTYPES:
-            raise ValueError(f"dtype must be one of {sorted(DTYPES)}, got {dtype!r}")
+            raise BadOption(f"dtype must be one of {sorted(DTYPES)}, got {dtype!r}")
+        self.device = resolve_device(device)
         self.path = resolve_model_path(path)
-        self.device = torch.device(device)
         self.model = AutoModelForImageTextToText.from_pretrained(self.path, dtype=DTYPES[dtype]).to(self.device)
         self.model.eval()
         self.processor = load_processor(self.path)
@@ -241,13 +278,16 @@ class ChatModel:
         temperature: float | Sequence[float],
         top_p: float,
         max_new_tokens: int,
-        seed: int | None = None,
+        seeds: Sequence[int | None] | None = None,
         encoded: Sequence[Encoded] | None = None,
         choices: Sequence[Sequence[int]] | None = None,
     ) -> list[list[list[int]]]:
         """n sampled continuations (token ids, without padding or end-of-turn) per prompt, all in one `generate`.
 
-        `choices` (token-id sequences, each ending with end-of-turn) restricts every reply to one of them."""
+        `seeds` gives one seed per prompt: sample j of prompt i is drawn from `derive_seed(seeds[i], "sample", j)`
+        alone, so the same prompt and seed give the same samples alone or inside any batch; a None seed (or no
+        `seeds`) draws one from torch's global generator. `choices` (token-id sequences, each ending with
+        end-of-turn) restricts every reply to one of them."""
         if not prompts:
             return []
         if n < 1:
@@ -255,27 +295,29 @@ class ChatModel:
         temperatures = [float(temperature)] * len(prompts) if np.isscalar(temperature) else list(temperature)
         if len(temperatures) != len(prompts) or any(t < 0 for t in temperatures):
             raise ValueError("need one non-negative temperature per prompt")
+        seeds = list(seeds) if seeds is not None else [None] * len(prompts)
+        if len(seeds) != len(prompts):
+            raise ValueError(f"need one seed per prompt, got {len(seeds)} for {len(prompts)}")
         encoded = list(encoded) if encoded is not None else [self.encode(p, reserve=max_new_tokens) for p in prompts]
-        batch = self.collate(encoded)
         sample = any(t > 0 for t in temperatures)
         copies = n if sample else 1  # greedy rows are identical: decode once, repeat
+        batch = self.collate([e for e in encoded for _ in range(copies)])  # row i·copies + j: sample j of prompt i
         per_row = torch.tensor(temperatures, device=self.device).repeat_interleave(copies)
         processors: list[LogitsProcessor] = []
         if choices is not None:
             processors.append(ChoiceConstraint(choices, prompt_width=batch["input_ids"].shape[1]))
         if sample:
-            processors.append(PerRowSampling(per_row, float(top_p)))
-        sampling = {"do_sample": True, "temperature": 1.0, "top_p": 1.0, "top_k": 0} if sample else {"do_sample": False}
-        with _seeded(seed, self.device):
-            out = self.model.generate(
-                **batch,
-                **sampling,
-                logits_processor=processors or None,
-                max_new_tokens=max_new_tokens,
-                num_return_sequences=copies,
-                pad_token_id=self.tokenizer.pad_token_id,
-                eos_token_id=self.tokenizer.eos_token_id,
-            )
+            generators = [_row_generator(seed, j) for seed in seeds for j in range(copies)]
+            processors.append(PerRowSampling(per_row, float(top_p), generators))
+        # sampling happens in PerRowSampling; `generate` itself only takes the argmax of what it leaves
+        out = self.model.generate(
+            **batch,
+            do_sample=False,
+            logits_processor=processors or None,
+            max_new_tokens=max_new_tokens,
+            pad_token_id=self.tokenizer.pad_token_id,
+            eos_token_id=self.tokenizer.eos_token_id,
+        )
         new = out[:, batch["input_ids"].shape[1]:].tolist()
         stops = {self.tokenizer.eos_token_id, self.tokenizer.pad_token_id}
         rows = [_until(row, stops) for row in new]
@@ -288,12 +330,12 @@ class ChatModel:
         temperature: float | Sequence[float],
         top_p: float,
         max_new_tokens: int,
-        seed: int | None = None,
+        seeds: Sequence[int | None] | None = None,
     ) -> list[list[str]]:
-        """n sampled replies per prompt (batched across prompts); temperature 0 is greedy; a list gives one per prompt."""
-        ids = self.generate_ids(prompts, n, temperature, top_p, max_new_tokens, seed)
+        """n sampled replies per prompt (batched across prompts, one seed per prompt); temperature 0 is greedy; a
+        list of temperatures gives one per prompt."""
+        ids = self.generate_ids(prompts, n, temperature, top_p, max_new_tokens, seeds)
         return [[self.tokenizer.decode(row, skip_special_tokens=True) for row in rows] for rows in ids]
-
 
     def save(self, out: pathlib.Path) -> None:
         """Weights (safetensors) with the tokenizer, image processor and chat template: a folder `ChatModel` loads."""
@@ -314,13 +356,8 @@ def _until(row: list[int], stops: set[int]) -> list[int]:
     return row
 
 
-@contextlib.contextmanager
-def _seeded(seed: int | None, device: torch.device):
-    """Sampling reproducible from `seed`, without disturbing the caller's random state."""
+def _row_generator(seed: int | None, sample: int) -> torch.Generator:
+    """The CPU generator of one sampled row: from the prompt's seed and the sample index only."""
     if seed is None:
-        yield
-        return
-    devices = [device] if device.type == "cuda" else []
-    with torch.random.fork_rng(devices=devices):
-        torch.manual_seed(seed)
-        yield
+        seed = int(torch.randint(0, 2**62, ()).item())
+    return torch.Generator().manual_seed(derive_seed(seed, "sample", sample))

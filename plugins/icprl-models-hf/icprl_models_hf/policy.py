@@ -1,7 +1,8 @@
 """The `hf` policy: a local VLM (Qwen2.5-VL first) prompted with the env's VLA template and the episode history.
 
 One `propose` is one batched `generate` over every request of the lockstep batch, n samples each (n = S for the
-PUCT search). Samples are drawn at `temperature` with `top_p` (the paper's 0.7 and 0.95 by default).
+PUCT search). Samples are drawn at `temperature` with `top_p` (the paper's 0.7 and 0.95 by default), each request's
+from its own seed, so which requests share a `generate` (batch size, workers, resume) does not change them.
 """
 
 from __future__ import annotations
@@ -10,8 +11,7 @@ from collections.abc import Sequence
 
 from icprl_core.models import DecisionRequest
 from icprl_core.prompting import vla_prompt
-from icprl_core.seeds import derive_seed
-from icprl_models_hf.chat import ChatModel
+from icprl_models_hf.chat import BadOption, ChatModel
 
 DEFAULT_TEMPERATURE = 0.7
 DEFAULT_TOP_P = 0.95
@@ -33,9 +33,9 @@ class HFPolicy:
         batch_size: int | None = None,
     ) -> None:
         if not 0.0 < float(top_p) <= 1.0:
-            raise ValueError(f"top_p must be in (0, 1], got {top_p}")
+            raise BadOption(f"top_p must be in (0, 1], got {top_p}")
         if float(temperature) < 0:
-            raise ValueError(f"temperature must be non-negative, got {temperature}")
+            raise BadOption(f"temperature must be non-negative, got {temperature}")
         self.chat = ChatModel(model, device=device, dtype=dtype, max_context=max_context, max_images=max_images)
         self.temperature = float(temperature)
         self.top_p = float(top_p)
@@ -54,6 +54,6 @@ class HFPolicy:
                 temperature=self.temperature,
                 top_p=self.top_p,
                 max_new_tokens=self.max_new_tokens,
-                seed=derive_seed("hf-policy", *(r.seed for r in chunk)),
+                seeds=[r.seed for r in chunk],
             )
         return answers

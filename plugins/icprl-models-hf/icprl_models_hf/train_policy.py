@@ -87,7 +87,7 @@ class RolloutPolicy:
         encoded = [self.chat.encode(p, reserve=self.config.max_new_tokens) for p in prompts]
         rows = self.chat.generate_ids(
             prompts, n=n, temperature=self.config.temperature, top_p=self.config.top_p,
-            max_new_tokens=self.config.max_new_tokens, seed=derive_seed("grpo", *(r.seed for r in requests)),
+            max_new_tokens=self.config.max_new_tokens, seeds=[r.seed for r in requests],
             encoded=encoded, choices=self.choices(requests[0]),
         )
         eos = self.chat.tokenizer.eos_token_id

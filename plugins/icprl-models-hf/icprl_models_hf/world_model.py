@@ -23,8 +23,7 @@ import torch
 
 from icprl_core.models import Prediction, WorldModelQuery
 from icprl_core.prompting import wm_prompt
-from icprl_core.seeds import derive_seed
-from icprl_models_hf.chat import ChatModel, Encoded
+from icprl_models_hf.chat import BadOption, ChatModel, Encoded
 
 NEUTRAL_P_SUCC = 0.5
 SUCCESS_LABEL, FAILURE_LABEL = "1", "0"
@@ -110,7 +109,7 @@ class HFWorldModel:
         batch_size: int | None = None,
     ) -> None:
         if p_succ_from not in ("label", "written"):
-            raise ValueError(f"p_succ_from must be 'label' or 'written', got {p_succ_from!r}")
+            raise BadOption(f"p_succ_from must be 'label' or 'written', got {p_succ_from!r}")
         self.chat = ChatModel(model, device=device, dtype=dtype, max_context=max_context)
         self.success_id, self.failure_id = label_token_ids(self.chat.tokenizer)
         self.max_new_tokens = int(max_new_tokens)
@@ -136,7 +135,7 @@ class HFWorldModel:
             temperature=[q.temperature for q in queries],
             top_p=self.top_p,
             max_new_tokens=self.max_new_tokens,
-            seed=derive_seed("hf-wm", *(q.seed for q in queries)),
+            seeds=[q.seed for q in queries],
             encoded=encoded,
         )
         texts = [self.chat.tokenizer.decode(r[0], skip_special_tokens=True) for r in replies]

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
+import torch
 from transformers import AutoModelForImageTextToText, AutoTokenizer
 
-from icprl_models_hf.chat import ChatModel, ContextOverflow
+from icprl_core.plugins import registry
+from icprl_core.prompting import Prompt
+from icprl_models_hf.chat import BadOption, ChatModel, ContextOverflow
 
 
 def test_tiny_model_loads_with_from_pretrained(tiny_model_path):
@@ -19,8 +25,8 @@ def test_tiny_model_loads_with_from_pretrained(tiny_model_path):
 
 def test_generate_n_samples_per_prompt_reproducibly(chat_model, prompt_with_history):
     prompts = [prompt_with_history, prompt_with_history.within(1)]
-    first = chat_model.generate(prompts, n=3, temperature=0.7, top_p=0.95, max_new_tokens=6, seed=5)
-    again = chat_model.generate(prompts, n=3, temperature=0.7, top_p=0.95, max_new_tokens=6, seed=5)
+    first = chat_model.generate(prompts, n=3, temperature=0.7, top_p=0.95, max_new_tokens=6, seeds=[5, 6])
+    again = chat_model.generate(prompts, n=3, temperature=0.7, top_p=0.95, max_new_tokens=6, seeds=[5, 6])
     assert [len(samples) for samples in first] == [3, 3]
     assert first == again
     assert len(set(first[0])) > 1  # sampled, not copies
@@ -30,8 +36,24 @@ def test_greedy_rows_are_identical_and_temperatures_are_per_prompt(chat_model, p
     greedy = chat_model.generate([prompt_with_history], n=2, temperature=0.0, top_p=1.0, max_new_tokens=6)
     assert greedy[0][0] == greedy[0][1]
     mixed = chat_model.generate([prompt_with_history] * 2, n=1, temperature=[0.0, 1.0], top_p=1.0,
-                                max_new_tokens=6, seed=1)
+                                max_new_tokens=6, seeds=[1, 2])
     assert mixed[0][0] == greedy[0][0]
+
+
+def test_a_prompts_samples_depend_on_its_seed_only_not_on_its_batch(chat_model, prompt_with_history):
+    """Alone, first or last in a batch, with other prompts of other lengths, with more samples: the same samples."""
+    other = Prompt(system="another system prompt", text="a longer, different question " * 4)
+    short = prompt_with_history.within(1)
+    kwargs = {"temperature": 1.0, "top_p": 0.95, "max_new_tokens": 12}
+    alone = chat_model.generate([prompt_with_history], n=4, seeds=[7], **kwargs)[0]
+    assert len(set(alone)) > 1
+    batched = chat_model.generate([other, short, prompt_with_history], n=4, seeds=[1, 2, 7], **kwargs)
+    assert batched[2] == alone
+    assert chat_model.generate([prompt_with_history, other], n=6, seeds=[7, 1], **kwargs)[0][:4] == alone
+    assert chat_model.generate([short], n=4, seeds=[2], **kwargs)[0] == batched[1]
+    assert chat_model.generate([prompt_with_history], n=4, seeds=[8], **kwargs)[0] != alone
+    with pytest.raises(ValueError, match="one seed per prompt"):
+        chat_model.generate([prompt_with_history], n=1, seeds=[1, 2], **kwargs)
 
 
 def test_context_fitting_drops_oldest_history_images_never_the_observation(tiny_model_path, prompt_with_history):
@@ -53,3 +75,22 @@ def test_bad_arguments_are_refused(tiny_model_path, chat_model, prompt_with_hist
         ChatModel(tiny_model_path, dtype="int3")
     with pytest.raises(ValueError, match="temperature"):
         chat_model.generate([prompt_with_history], n=1, temperature=[0.5, 0.5], top_p=1.0, max_new_tokens=2)
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="checks the refusal where no GPU is present")
+def test_cuda_without_a_gpu_is_refused_in_one_line(tiny_model_path, tmp_path):
+    with pytest.raises(BadOption, match="no CUDA GPU"):
+        ChatModel(tiny_model_path, device="cuda")
+    if "phyre" not in registry().names("environments"):
+        pytest.skip("the command-line check needs icprl-envs-phyre installed")
+    result = subprocess.run([sys.executable, "-m", "icprl_core", "bench", "--env", "phyre", "--policy", "hf", "--model",
+                             str(tiny_model_path), "--policy-option", "device=cuda", "--tasks", "1",
+                             "--out", str(tmp_path / "run")], capture_output=True, text=True, timeout=300)
+    assert result.returncode != 0 and "no CUDA GPU" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_bfloat16_runs_on_cpu(tiny_model_path, prompt_with_history):
+    model = ChatModel(tiny_model_path, dtype="bfloat16")
+    assert model.model.dtype == torch.bfloat16
+    out = model.generate([prompt_with_history], n=2, temperature=1.0, top_p=0.95, max_new_tokens=4, seeds=[0])
+    assert len(out[0]) == 2

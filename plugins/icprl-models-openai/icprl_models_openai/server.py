@@ -45,9 +45,9 @@ class ChatGenerator(Protocol):
         temperature: list[float],
         top_p: float,
         max_new_tokens: int,
-        seed: int | None = None,
+        seeds: list[int | None] | None = None,
     ) -> list[list[str]]:
-        """n replies per prompt, each prompt sampled at its own temperature (0 is greedy)."""
+        """n replies per prompt, each prompt sampled at its own temperature (0 is greedy) from its own seed."""
 
 
 class ChatRequest(BaseModel):
@@ -87,8 +87,7 @@ class _Job:
 class GenerationBatcher:
     """One thread owns the model; concurrent requests queue here and are generated in batches.
 
-    A batch's `generate` call takes the seed of its first request: a seeded request alone in its batch is reproduced
-    exactly, one batched with others is sampled with that shared seed (OpenAI's seed is best effort too).
+    Each request keeps its own seed inside the batch, so a seeded request is reproduced whatever it is batched with.
     """
 
     def __init__(self, model: ChatGenerator, max_batch: int = 8, batch_wait_s: float = 0.01) -> None:
@@ -140,7 +139,7 @@ class GenerationBatcher:
                 temperature=[job.temperature for job in jobs],
                 top_p=sampling.top_p,
                 max_new_tokens=sampling.max_new_tokens,
-                seed=jobs[0].seed,
+                seeds=[job.seed for job in jobs],
             )
             if len(texts) != len(jobs):
                 raise RuntimeError(f"the model returned {len(texts)} answers for {len(jobs)} prompts")

@@ -26,10 +26,10 @@ class RecordingGenerator:
         self.calls: list[dict] = []
         self.lock = threading.Lock()
 
-    def generate(self, prompts, n, temperature, top_p, max_new_tokens, seed=None):
+    def generate(self, prompts, n, temperature, top_p, max_new_tokens, seeds=None):
         with self.lock:
             self.calls.append({"prompts": list(prompts), "n": n, "temperature": list(temperature), "top_p": top_p,
-                               "max_new_tokens": max_new_tokens, "seed": seed})
+                               "max_new_tokens": max_new_tokens, "seeds": seeds})
         if any("overflow" in p.text for p in prompts):
             raise ValueError("prompt exceeds the context")
         if any("crash" in p.text for p in prompts):
@@ -71,7 +71,7 @@ def test_a_prompt_with_images_crosses_the_wire_unchanged(served):
     (got,) = call["prompts"]
     assert (got.system, got.text, got.images[0].label) == ("sys", "which cell?", "the current scene")
     assert np.array_equal(got.images[0].pixels, pixels) and got.images[0].keep
-    assert (call["n"], call["top_p"], call["max_new_tokens"], call["seed"]) == (2, 0.9, 7, 11)
+    assert (call["n"], call["top_p"], call["max_new_tokens"], call["seeds"]) == (2, 0.9, 7, [11])
 
 
 def test_requests_that_arrive_together_are_generated_together_at_their_own_temperatures(served):

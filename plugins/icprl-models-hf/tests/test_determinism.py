@@ -1,0 +1,55 @@
+"""Same seed, same episodes: the hf backends' samples depend on each request's own seed, not on its batch or worker."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from icprl_core.models import DecisionRequest
+from icprl_core.plugins import registry
+from icprl_models_hf.policy import HFPolicy
+
+
+def _request(env, seed: int) -> DecisionRequest:
+    task = env.task_ids("train")[0]
+    env.reset(options={"task_id": task})
+    return DecisionRequest(env="toss", task_id=task, protocol=env.protocol, observation=env.observation, attempt=1,
+                           seed=seed, codec=env.codec)
+
+
+def test_a_requests_samples_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss):
+    env = registry().make_environment(toss)
+    policy = HFPolicy(str(tiny_model_path), max_new_tokens=8, temperature=1.0)
+    requests = [_request(env, seed) for seed in (11, 12, 13, 14)]
+    alone = [policy.propose([r], n=3)[0] for r in requests]
+    assert len({text for samples in alone for text in samples}) > 3  # really sampled
+    assert policy.propose(requests, n=3) == alone
+    assert policy.propose(requests[::-1], n=3) == alone[::-1]
+    chunked = HFPolicy(str(tiny_model_path), max_new_tokens=8, temperature=1.0, batch_size=3)
+    assert chunked.propose(requests, n=3) == alone
+
+
+def _bench(model, out, *extra: str) -> list[dict]:
+    command = [sys.executable, "-m", "icprl_core", "bench", "--env", "phyre", "--policy", "hf", "--model", str(model),
+               "--policy-option", "max_new_tokens=12", "--tasks", "4", "--attempts", "2", "--seed", "3",
+               "--out", str(out), *extra]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    assert result.returncode == 0, result.stderr[-2000:]
+    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    for record in records:
+        record.pop("duration_s")
+    return sorted(records, key=lambda r: (r["env"], r["task_id"], r["run"]))
+
+
+@pytest.mark.skipif("phyre" not in registry().names("environments"), reason="needs icprl-envs-phyre installed")
+def test_bench_gives_the_same_episodes_with_one_or_two_workers_and_any_batch_size(tiny_model_path, tmp_path):
+    one = _bench(tiny_model_path, tmp_path / "w1", "--workers", "1", "--batch-size", "4")
+    two = _bench(tiny_model_path, tmp_path / "w2", "--workers", "2", "--batch-size", "2")
+    assert len(one) == 4 and all(r["error"] is None for r in one)
+    assert len({a["action_text"] for r in one for a in r["attempts"]}) > 1
+    assert two == one
