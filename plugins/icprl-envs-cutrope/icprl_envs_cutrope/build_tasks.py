@@ -1,14 +1,16 @@
-"""Builds the shipped task set: 88 levels in five boxes (each brings in a mechanic), each with a recorded solution.
+"""Builds the shipped task set: 88 levels in five boxes of rising difficulty, each with a recorded solution.
 
     nice -n 15 python -m icprl_envs_cutrope.build_tasks [--cache FILE] [--seeds A:B]
 
-Deterministic and seeded: candidate k of box b is built from `numpy.random.default_rng([SEED, b, k])` alone, so the
-candidates can be made in any order, in parallel (`--seeds`), and resumed from the cache (one JSON line each).
-A candidate is made constructively: a random layout, a random play of it, and Om Nom put where that play takes the
-candy after its last action. It is kept when waiting alone never feeds Om Nom and DeepPHY's MOCK agent solves it at
-most MAX_MOCK of the time. The 88 are then chosen per box so that a fresh MOCK estimate of the chosen set is near the
-paper's 11.36 % (`calibrated_choice`); the project's solver runs on each chosen one, and one that it cannot solve
-within its budget is replaced. Every budget is a count, never a time, so the result does not depend on the machine.
+Deterministic and seeded: candidate k of family f is built from `numpy.random.default_rng([SEED, f, k])` alone, so
+the candidates can be made in any order, in parallel (`--seeds`), and resumed from the cache (one JSON line each).
+A family is a set of mechanics, as the game's boxes bring them in: 1 pins, 2 bubbles, 3 active pins, 4 air cushions,
+5 all of them together. A candidate is made constructively: a random layout, a random play of it, and Om Nom put where
+that play takes the candy after its last action. It is kept when waiting alone never feeds Om Nom and DeepPHY's MOCK
+agent solves it at most MAX_MOCK of the time. Each kept candidate's difficulty is then measured: its MOCK success rate
+on RATE_ROLLOUTS fresh rollouts. `tiered_choice` takes, per box, the solver-verified candidates nearest that box's
+target rate (BOX_TARGETS: falling from box 1 to box 5, their mean near the paper's 11.36 %) and deals the 88, ranked
+by that rate, into the boxes. Every budget is a count, never a time, so the result does not depend on the machine.
 """
 
 from __future__ import annotations
@@ -32,20 +34,23 @@ from icprl_envs_cutrope.solver import codec_for, replay, solve
 from icprl_envs_cutrope.tasks import TASK_FILE
 
 SEED = 20260
+FAMILIES = (1, 2, 3, 4, 5)  # the layouts' mechanics: pins, bubbles, active pins, air cushions, all together
 BOX_SIZES = {1: 18, 2: 18, 3: 18, 4: 17, 5: 17}  # 88 levels, as DeepPHY played
+# The MOCK success rate each box aims at: rising difficulty, weighted mean 11.2 % (the paper's 11.36 %), the steps
+# wide enough that 3 runs (54 episodes a box, about ±5 points) mostly keep the boxes in order.
+BOX_TARGETS = {1: 0.30, 2: 0.15, 3: 0.07, 4: 0.03, 5: 0.0}
 TARGET_MOCK = 0.1136  # the paper's MOCK success rate on Cut the Rope
-SPIKES = {1: 1, 2: 2, 3: 1, 4: 1, 5: 3}  # spike bars tried per box (in 70 % of the candidates)
-POOL = 6  # candidates kept per level wanted, to choose from
-MOCK_ROLLOUTS = 24
-HOLDOUT_ROLLOUTS = 24  # the fresh MOCK estimate of a chosen candidate, on seeds HOLDOUT_SEED + k
-HOLDOUT_SEED = 1_000_000
-CALIBRATION_ROUNDS = 12
+SPIKES = {1: 1, 2: 2, 3: 1, 4: 1, 5: 3}  # spike bars tried per family (in 70 % of the candidates)
+POOL = 108  # candidates kept per family, to choose from
+MOCK_ROLLOUTS = 24  # the cheap estimate that turns away candidates too easy to keep
+RATE_ROLLOUTS = 96  # the measured MOCK rate of a kept candidate, on seeds RATE_SEED + k (independent of the above)
+RATE_SEED = 1_000_000
 MAX_MOCK = 0.6  # candidates MOCK solves more often than this are too easy to keep
 WAIT = CutRopeAction(name="sleep", seconds=5.0)  # ten of these is the longest an agent can wait
 PLAN_SLEEP_SHARE = 0.4
 SPIKE_CLEARANCE = 40.0  # px between a spike and the solution's path
 OM_NOM_CLEARANCE = 60.0  # px between Om Nom's mouth and any pin, active pin, bubble or air cushion (none hides him)
-DEFAULT_CACHE = Path("/tmp/cutrope_candidates.jsonl")
+DEFAULT_CACHE = Path("/tmp/cutrope_candidates_v2.jsonl")  # rows keyed by family (v1 rows were keyed by box)
 
 
 # ---- layouts ---------------------------------------------------------------------------------------------------------
@@ -56,24 +61,24 @@ def _pin_around(rng, candy, length_factor=(1.0, 1.25)) -> dict:
     return {"x": round(x), "y": round(y), "length": round(span * float(rng.uniform(*length_factor)) + 1)}
 
 
-def layout(box: int, rng: np.random.Generator) -> dict:
-    """A random layout of box `box` (no Om Nom and no spikes yet)."""
+def layout(family: int, rng: np.random.Generator) -> dict:
+    """A random layout of family `family` (no Om Nom and no spikes yet)."""
     candy = (float(rng.uniform(90, WIDTH - 90)), float(rng.uniform(110, 230)))
     data: dict = {"candy": {"x": round(candy[0]), "y": round(candy[1])}}
     candy = (data["candy"]["x"], data["candy"]["y"])
-    if box == 1:
+    if family == 1:
         data["pins"] = [_pin_around(rng, candy) for _ in range(int(rng.integers(2, 4)))]
-    elif box == 2:
+    elif family == 2:
         data["pins"] = [_pin_around(rng, candy) for _ in range(int(rng.integers(1, 3)))]
         data["bubbles"] = [{"x": round(candy[0] + rng.uniform(-70, 70)), "y": round(candy[1] + rng.uniform(60, 200))}]
-    elif box == 3:
+    elif family == 3:
         data["pins"] = [_pin_around(rng, candy) for _ in range(int(rng.integers(1, 3)))]
         data["active_pins"] = [
             {"x": round(rng.uniform(40, WIDTH - 40)), "y": round(candy[1] + rng.uniform(40, 200)),
              "radius": round(rng.uniform(50, 90))}
             for _ in range(int(rng.integers(1, 3)))
         ]
-    elif box == 4:
+    elif family == 4:
         data["pins"] = [_pin_around(rng, candy)]
         bubble = (candy[0] + rng.uniform(-40, 40), candy[1] + rng.uniform(60, 160))
         data["bubbles"] = [{"x": round(bubble[0]), "y": round(bubble[1])}]
@@ -182,16 +187,16 @@ def waits_to_win(level: Level) -> bool:
     return replay(level, [WAIT] * MAX_STEPS).state.status == "eaten"
 
 
-def candidate(box: int, k: int) -> dict | None:
-    """Candidate k of box `box` with its MOCK rate, or None when it is rejected (the solver runs on chosen ones)."""
-    rng = np.random.default_rng([SEED, box, k])
-    data = layout(box, rng)
-    data.update(id=f"cand-{box}-{k}", box=box, om_nom={"x": -300, "y": -300})
+def candidate(family: int, k: int) -> dict | None:
+    """Candidate k of family `family` with its cheap MOCK estimate, or None when it is rejected."""
+    rng = np.random.default_rng([SEED, family, k])
+    data = layout(family, rng)
+    data.update(id=f"cand-{family}-{k}", box=family, om_nom={"x": -300, "y": -300})
     try:
         draft = Level.model_validate(data)
     except ValueError:
         return None
-    plan, path = random_play(draft, rng, actions_wanted=int(rng.integers(1, 3)) + (box >= 3))
+    plan, path = random_play(draft, rng, actions_wanted=int(rng.integers(1, 3)) + (family >= 3))
     placed = place_om_nom(data, plan, path, rng)
     if placed is None:
         return None
@@ -205,14 +210,14 @@ def candidate(box: int, k: int) -> dict | None:
             break
     if world.state.status != "eaten":
         return None
-    add_spikes(data, SPIKES[box] if rng.random() < 0.7 else 0, trace, rng)
+    add_spikes(data, SPIKES[family] if rng.random() < 0.7 else 0, trace, rng)
     level = Level.model_validate(data)
     if waits_to_win(level):
         return None
     mock = mock_success_rate(level, MOCK_ROLLOUTS, seed=k)
     if mock > MAX_MOCK:
         return None
-    return {"box": box, "k": k, "level": data, "mock": mock}
+    return {"family": family, "k": k, "level": data, "mock": mock}
 
 
 def solution_of(c: dict) -> list[str] | None:
@@ -225,123 +230,104 @@ def solution_of(c: dict) -> list[str] | None:
     return [codec.format(a) for a in solution]
 
 
-# ---- the task set ----------------------------------------------------------------------------------------------------
-def choose(pool: dict[int, list[dict]], target: float) -> dict[int, list[dict]]:
-    """Per box the first candidates (by k) kept, swapping in easier or harder ones until the mean MOCK rate is near
-    `target`; deterministic."""
-    chosen = {b: sorted(pool[b], key=lambda c: c["k"])[: BOX_SIZES[b]] for b in BOX_SIZES}
-    spare = {b: sorted(pool[b], key=lambda c: c["k"])[BOX_SIZES[b]:] for b in BOX_SIZES}
-    total = sum(BOX_SIZES.values())
-    for _ in range(400):
-        mean = sum(c["mock"] for b in chosen for c in chosen[b]) / total
-        if abs(mean - target) < 0.005:
-            break
-        too_easy = mean > target
-        best = None
-        for b in BOX_SIZES:
-            if not spare[b]:
-                continue
-            out = max(chosen[b], key=lambda c: c["mock"]) if too_easy else min(chosen[b], key=lambda c: c["mock"])
-            inn = min(spare[b], key=lambda c: c["mock"]) if too_easy else max(spare[b], key=lambda c: c["mock"])
-            gain = (out["mock"] - inn["mock"]) if too_easy else (inn["mock"] - out["mock"])
-            if gain > 0 and (best is None or gain > best[0]):
-                best = (gain, b, out, inn)
-        if best is None:
-            break
-        _, b, out, inn = best
-        chosen[b].remove(out)
-        spare[b].remove(inn)
-        chosen[b].append(inn)
-        spare[b].append(out)
-    return chosen
+# ---- the task set ----------------------------------------------------------------------------------------------
+def tiered_choice(
+    pool: list[dict], solved: Callable[[dict], list[str] | None], rate: Callable[[dict], float]
+) -> list[dict]:
+    """The 88 levels in boxes of rising difficulty, by their measured MOCK success rate (`rate`).
+
+    Box b, hardest first, takes from the candidates not yet taken the BOX_SIZES[b] that the solver solves and whose
+    rate is nearest BOX_TARGETS[b] (ties: lower k, then family). The chosen levels are then ranked from easiest to
+    hardest (falling rate, then longer solution) and dealt in that order into box 1 to box 5, renamed `box<b>-<nn>`:
+    the boxes' difficulty rises, and inside a box too."""
+    taken: list[dict] = []
+    for box in sorted(BOX_SIZES, key=lambda b: BOX_TARGETS[b]):
+        used = {(c["family"], c["k"]) for c in taken}
+        ranked = sorted(
+            (c for c in pool if (c["family"], c["k"]) not in used),
+            key=lambda c: (abs(rate(c) - BOX_TARGETS[box]), c["k"], c["family"]),
+        )
+        found = _solvable(ranked, solved, BOX_SIZES[box])
+        if len(found) < BOX_SIZES[box]:
+            raise RuntimeError("the solver left too few candidates to choose from: make more (--max-candidates)")
+        taken += found
+    ranked = sorted(taken, key=lambda c: (-rate(c), len(solved(c)), c["family"], c["k"]))
+    result, start = [], 0
+    for box, size in BOX_SIZES.items():
+        for n, c in enumerate(ranked[start : start + size], 1):
+            level = {**c["level"], "id": f"box{box}-{n:02d}", "box": box}
+            result.append({**c, "box": box, "rate": rate(c), "solution": solved(c), "level": level})
+        start += size
+    return result
 
 
-def calibrated_choice(
-    pool: dict[int, list[dict]], solved: Callable[[dict], list[str] | None], holdout: Callable[[dict], float]
-) -> tuple[list[dict], float]:
-    """`choose` among the candidates the solver solves, with its target shifted until a fresh MOCK estimate of the
-    chosen set (independent rollouts, which the choice never saw) is near the paper's rate: choosing on a noisy
-    estimate makes the chosen set look easier for MOCK than it is. Returns the levels with their solutions, renamed
-    `box<b>-<nn>` in order of rising difficulty, and that estimate."""
-    target, total, fresh, previous = TARGET_MOCK, sum(BOX_SIZES.values()), None, None
-    pool = {b: list(cs) for b, cs in pool.items()}
-    for _ in range(CALIBRATION_ROUNDS):
-        chosen = choose(pool, target)
-        unsolved = [c for b in chosen for c in chosen[b] if solved(c) is None]
-        if unsolved:  # choose again without them; this round does not count as a calibration
-            for c in unsolved:
-                pool[c["box"]].remove(c)
-            continue
-        keys = {(c["box"], c["k"]) for b in chosen for c in chosen[b]}
-        if keys == previous:
-            break  # the pool can give no easier (or harder) set
-        previous = keys
-        fresh = sum(holdout(c) for b in chosen for c in chosen[b]) / total
-        print(f"target {target:.3f} on the choice estimate gives {fresh:.3f} on fresh rollouts", flush=True)
-        if abs(fresh - TARGET_MOCK) < 0.01:
+def _solvable(ranked: list[dict], solved: Callable[[dict], list[str] | None], count: int) -> list[dict]:
+    """The first `count` of `ranked` that the solver solves."""
+    found: list[dict] = []
+    for c in ranked:
+        if len(found) == count:
             break
-        target = max(0.0, target + TARGET_MOCK - fresh)
-    if fresh is None:
-        raise RuntimeError("the solver left too few candidates to choose from: make more (--max-candidates)")
-    result = []
-    for b in BOX_SIZES:  # inside a box, difficulty rises: MOCK's fresh success rate falls, solutions get longer
-        ranked = sorted(chosen[b], key=lambda c: (-holdout(c), len(solved(c)), c["k"]))
-        for n, c in enumerate(ranked, 1):
-            result.append({**c, "solution": solved(c), "level": {**c["level"], "id": f"box{b}-{n:02d}"}})
-    return result, fresh
+        if solved(c) is not None:
+            found.append(c)
+    return found
 
 
 def build(cache: Path, seeds: range | None, max_candidates: int) -> TaskSet | None:
-    done, solutions, fresh = {}, {}, {}
+    tables: dict[str, dict] = {"kept": {}, "solution": {}, "rate": {}}
     if cache.exists():
         for line in cache.read_text().splitlines():
             row = json.loads(line)
-            key = (row["box"], row["k"])
-            if "holdout" in row:
-                fresh[key] = row["holdout"]
-            elif "solution" in row:
-                solutions[key] = row["solution"]
-            else:
-                done[key] = row["kept"]
-    pool: dict[int, list[dict]] = {b: [] for b in BOX_SIZES}
+            field = next(f for f in tables if f in row)
+            tables[field][(row["family"], row["k"])] = row[field]
+    pool: list[dict] = []
     with cache.open("a") as out:
 
-        def remember(table: dict, key: tuple, field: str, compute: Callable[[], object]):
-            if key not in table:
-                table[key] = compute()
-                out.write(json.dumps({"box": key[0], "k": key[1], field: table[key]}) + "\n")
+        def remember(field: str, key: tuple, compute: Callable[[], object]):
+            if key not in tables[field]:
+                tables[field][key] = compute()
+                out.write(json.dumps({"family": key[0], "k": key[1], field: tables[field][key]}) + "\n")
                 out.flush()
-            return table[key]
+            return tables[field][key]
 
-        for box in BOX_SIZES:
+        for family in FAMILIES:
+            kept = 0
             for k in seeds if seeds is not None else range(max_candidates):
-                if seeds is None and len(pool[box]) >= POOL * BOX_SIZES[box]:
+                if seeds is None and kept >= POOL:
                     break  # enough to choose from
-                found = remember(done, (box, k), "kept", lambda: candidate(box, k))
+                found = remember("kept", (family, k), lambda: candidate(family, k))
                 if found is not None:
-                    pool[box].append(found)
-            print(f"box {box}: {len(pool[box])} candidates kept", flush=True)
+                    pool.append(found)
+                    kept += 1
+            print(f"family {family}: {kept} candidates kept", flush=True)
         if seeds is not None:
             return None
-        chosen, rate = calibrated_choice(
+        chosen = tiered_choice(
             pool,
-            solved=lambda c: remember(solutions, (c["box"], c["k"]), "solution", lambda: solution_of(c)),
-            holdout=lambda c: remember(
-                fresh, (c["box"], c["k"]), "holdout",
-                lambda: mock_success_rate(Level.model_validate(c["level"]), HOLDOUT_ROLLOUTS, HOLDOUT_SEED + c["k"]),
+            solved=lambda c: remember("solution", (c["family"], c["k"]), lambda: solution_of(c)),
+            rate=lambda c: remember(
+                "rate", (c["family"], c["k"]),
+                lambda: mock_success_rate(Level.model_validate(c["level"]), RATE_ROLLOUTS, RATE_SEED + c["k"]),
             ),
         )
+    for box in BOX_SIZES:
+        rates = [c["rate"] for c in chosen if c["box"] == box]
+        families = sorted({c["family"] for c in chosen if c["box"] == box})
+        print(f"box {box}: {len(rates)} levels, measured MOCK rate {sum(rates) / len(rates):.3f} "
+              f"({min(rates):.3f} to {max(rates):.3f}), families {families}")
     levels = [Level.model_validate(c["level"]) for c in chosen]
     solutions_of = [Solution(level_id=c["level"]["id"], actions=c["solution"]) for c in chosen]
-    print(f"{len(levels)} levels, MOCK success rate on fresh rollouts {rate:.3f} (target {TARGET_MOCK})")
+    mean = sum(c["rate"] for c in chosen) / len(chosen)
+    print(f"{len(levels)} levels, measured MOCK success rate {mean:.3f} (the paper's {TARGET_MOCK})")
     return TaskSet(levels=levels, solutions=solutions_of)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="candidate cache (JSON lines), resumable")
-    parser.add_argument("--seeds", help="A:B: only make candidates A..B-1 of every box into the cache (parallel runs)")
-    parser.add_argument("--max-candidates", type=int, default=1600, help="candidates tried per box at most")
+    parser.add_argument(
+        "--seeds", help="A:B: only make candidates A..B-1 of every family into the cache (parallel runs)"
+    )
+    parser.add_argument("--max-candidates", type=int, default=1600, help="candidates tried per family at most")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / TASK_FILE)
     args = parser.parse_args()
     seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None

@@ -33,10 +33,27 @@ def test_a_candidate_is_the_same_every_time():
     assert 0.0 <= first["mock"] <= build_tasks.MAX_MOCK
 
 
-def test_choose_moves_the_mean_mock_rate_to_the_target():
-    pool = {b: [{"box": b, "k": k, "mock": (k % 10) / 10} for k in range(3 * n)]
-            for b, n in build_tasks.BOX_SIZES.items()}
-    chosen = build_tasks.choose(pool, 0.11)
-    assert {b: len(cs) for b, cs in chosen.items()} == build_tasks.BOX_SIZES
-    mean = sum(c["mock"] for cs in chosen.values() for c in cs) / sum(build_tasks.BOX_SIZES.values())
-    assert mean == pytest.approx(0.11, abs=0.006)
+def test_tiered_choice_deals_levels_into_boxes_of_rising_difficulty():
+    rates = {(f, k): ((7 * k + f) % 41) / 100 for f in build_tasks.FAMILIES for k in range(60)}  # 0 to 0.40
+    pool = [{"family": f, "k": k, "level": {"id": f"cand-{f}-{k}", "box": f}} for f, k in rates]
+    unsolved = {(1, 0), (2, 3)}
+    lengths = {key: 1 + key[1] % 4 for key in rates}
+
+    def solved(c):
+        key = (c["family"], c["k"])
+        return None if key in unsolved else ["[cut_pin(id=1)]"] * lengths[key]
+
+    chosen = build_tasks.tiered_choice(pool, solved, lambda c: rates[(c["family"], c["k"])])
+    assert chosen == build_tasks.tiered_choice(pool, solved, lambda c: rates[(c["family"], c["k"])])
+    boxes = {b: [c for c in chosen if c["box"] == b] for b in build_tasks.BOX_SIZES}
+    assert {b: len(cs) for b, cs in boxes.items()} == build_tasks.BOX_SIZES
+    assert not {(c["family"], c["k"]) for c in chosen} & unsolved
+    for b, cs in boxes.items():
+        assert [c["level"]["id"] for c in cs] == [f"box{b}-{n:02d}" for n in range(1, len(cs) + 1)]
+        assert all(c["level"]["box"] == b for c in cs)
+        mean = sum(c["rate"] for c in cs) / len(cs)
+        assert mean == pytest.approx(build_tasks.BOX_TARGETS[b], abs=0.01)
+        order = [(-c["rate"], len(c["solution"])) for c in cs]
+        assert order == sorted(order)  # easiest first inside a box too
+        if b > 1:
+            assert min(c["rate"] for c in boxes[b - 1]) >= max(c["rate"] for c in cs)
