@@ -29,7 +29,7 @@ from icprl_envs_phyre.phyre.templates import TEMPLATES
 
 SEED = 2024
 TASKS_PER_TEMPLATE = 100
-MAX_CANDIDATES = 400
+MAX_CANDIDATES = 1200
 GIVE_UP_AFTER = 25  # candidates without a single kept task: the template's layouts are not solvable
 DISCRETE_SAMPLE = 128
 CONTINUOUS = 16

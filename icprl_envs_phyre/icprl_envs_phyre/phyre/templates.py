@@ -61,6 +61,7 @@ def _span(start: float, stop: float, n: int) -> tuple[float, ...]:
 
 T = BAR_THICKNESS
 FLOOR_Y = T / 2  # a bar lying on the floor
+PEG_GAP = 17.0  # px between the centres of neighbouring pegs of an arch: a 25 px ball rests in the notch
 
 
 def corner_pad(x: float, length: float = 80) -> Body:
@@ -155,9 +156,9 @@ def _t07(gx, funnel_y, angle, pad_x):
 
 
 # 00008: a ball rolls down a staircase of shelves; land it in the purple jar.
-def _t08(top, drop, jx, side):
+def _t08(top, drop, jx, side, size):
     steps = [bar(24 + 44 * i, top - drop * i, 48, -5 * side) for i in range(4)]
-    target = jar(jx, 0, 96, 0, "purple", dynamic=False)
+    target = jar(jx, 0, size, 0, "purple", dynamic=False)
     green = ball(12, top + 15, 13, "green")
     if top - drop * 3 < 110:
         return None
@@ -194,28 +195,30 @@ def _t11(gx, ramp_y, angle, pad_y):
 
 
 # 00012: a ball drops through a board of pegs; reach the purple pad on the floor.
-def _t12(gx, pad_x, rows, shift):
+def _t12(gx, pad_x, rows, shift, pad):
     pegs = []
     for r in range(rows):
         y = 190 - r * 40
         offset = (r % 2) * 16 + shift
         pegs += [ball(x + offset, y, 8, "black", dynamic=False) for x in range(8, 256, 40)]
     green = ball(gx, 235, 25, "green")
-    pad = corner_pad(pad_x)
-    return [green, *pegs, pad], green, pad
+    target = corner_pad(pad_x, pad)
+    return [green, *pegs, target], green, target
 
 
-# 00013: a funnel of pegs catches the ball; reach the purple pad off to the side.
-def _t13(gx, exit_x, gap, pad_x):
-    if abs(pad_x - exit_x) < 50:
+# 00013: the green ball drops into a notch on top of an arch of pegs and stays; knock it off to the purple floor.
+def _t13(cx, cy, radius, gx, arc):
+    step = 2 * np.arcsin(PEG_GAP / 2 / radius)  # the angle between neighbouring pegs
+    span = np.radians(arc)
+    n = int(span / step)
+    first = np.pi / 2 - n * step / 2
+    pegs = [ball(float(cx + radius * np.cos(first + k * step)), float(cy + radius * np.sin(first + k * step)), 13,
+                 "black", dynamic=False) for k in range(n + 1)]  # fmt: skip
+    if not all(10 < p.position[0] < 246 for p in pegs):
         return None
-    pegs = []
-    for i in range(9):
-        pegs.append(ball(exit_x - gap / 2 - 12 * (8 - i), 70 + 12 * (8 - i), 13, "black", False))
-        pegs.append(ball(exit_x + gap / 2 + 12 * (8 - i), 70 + 12 * (8 - i), 13, "black", False))
-    green = ball(gx, 230, 25, "green")
-    pad = corner_pad(pad_x, 100)
-    return [green, *pegs, pad], green, pad
+    green = ball(cx + gx, cy + radius + 6.5 + 12.5 + 2, 25, "green")
+    purple = bar(128, FLOOR_Y, 256, 0, "purple")
+    return [green, *pegs, purple], green, purple
 
 
 # 00014: a ball on the floor left of a hanging curtain; get it under and onto the purple floor beyond.
@@ -295,13 +298,22 @@ def _t20(angle, channel_x, gx, pad_x):
     return [green, *rungs, wall, gray, purple], green, purple
 
 
-# 00021: a ball on a high shelf at the left; the purple jar waits behind a low wall at the right.
-def _t21(shelf_y, jx, wall_h, deflector):
-    shelf = bar(30, shelf_y, 60, -5)
-    green = ball(8, shelf_y + 10, 13, "green")
+# 00021: the green ball lies near the edge of a high shelf under a low ceiling; a ramp below the edge leads down to
+# the purple jar beside a post. Only a ball that lands on the green ball's outer shoulder tips it over the edge.
+def _t21(shelf_y, cell, offset, edge, ceiling, jx):
+    gx = 16 + 32 * cell + offset  # just right of a grid column's centre
+    shelf_len = gx + edge
+    top_y = shelf_y + T + ceiling
+    ramp_x0, ramp_y0, ramp_x1, ramp_y1 = shelf_len + 5, shelf_y - 25, jx - 20, 40
+    if top_y > 250 or ramp_x1 - ramp_x0 < 40:
+        return None
+    ramp = bar((ramp_x0 + ramp_x1) / 2, (ramp_y0 + ramp_y1) / 2, float(np.hypot(ramp_x1 - ramp_x0, ramp_y0 - ramp_y1)),
+               -float(np.degrees(np.arctan2(ramp_y0 - ramp_y1, ramp_x1 - ramp_x0))))  # fmt: skip
     target = jar(jx, 0, 48, 0, "purple", dynamic=False)
-    wall = bar(jx - 45, wall_h / 2, wall_h, 90)
-    return [shelf, green, wall, target, bar(150, deflector, 30, -20)], green, target
+    green = ball(gx, shelf_y + T / 2 + 6.5, 13, "green")
+    shelf, top, post = bar(shelf_len / 2, shelf_y, shelf_len), bar((shelf_len + 10) / 2, top_y, shelf_len + 10), bar(
+        jx + 26, 40, 80, 90)
+    return [shelf, ramp, target, post, top, green], green, target
 
 
 # 00022: the blue ball lies in a jar at the bottom of a valley; drop the green ball in beside it.
@@ -360,17 +372,17 @@ TEMPLATES = {
         Template("00007", _t07, {"gx": _span(120, 160, 9), "funnel_y": _span(180, 215, 6), "angle": (20, 24, 28),
                                  "pad_x": (26, 230)}),
         Template("00008", _t08, {"top": _span(190, 215, 6), "drop": _span(18, 30, 5), "jx": _span(160, 224, 17),
-                                 "side": (1,)}),
+                                 "side": (1,), "size": (80, 96, 112)}),
         Template("00009", _t09, {"sx": _span(80, 176, 7), "sy": _span(70, 140, 6), "edge": (-24, -16, -8, 8, 16, 24),
                                  "length": (51, 64, 77), "ceiling": (206, 222, 238)}),
         Template("00010", _t10, {"edge": (10, 16, 22, 28), "shelf_y": _span(120, 180, 7), "pad_angle": (4, 8, 12),
                                  "pad_y": _span(40, 90, 6)}),
         Template("00011", _t11, {"gx": _span(120, 170, 8), "ramp_y": _span(120, 180, 7), "angle": (-19, -15, 15, 19),
                                  "pad_y": _span(60, 110, 6)}),
-        Template("00012", _t12, {"gx": _span(30, 226, 10), "pad_x": (40, 216), "rows": (3, 4),
-                                 "shift": (0, 8)}),
-        Template("00013", _t13, {"gx": _span(40, 216, 8), "exit_x": _span(100, 156, 6), "gap": (28, 32, 36),
-                                 "pad_x": (40, 216)}),
+        Template("00012", _t12, {"gx": _span(20, 236, 19), "pad_x": (40, 216), "rows": (3, 4, 5),
+                                 "shift": (0, 8), "pad": (60, 80)}),
+        Template("00013", _t13, {"cx": _span(60, 196, 6), "cy": (50, 70, 90, 110), "radius": (50, 60, 70, 80),
+                                 "gx": (-8, -4, 4, 8), "arc": (60, 80, 100)}),
         Template("00014", _t14, {"gx": _span(25, 90, 6), "gap": _span(30, 60, 5), "post_h": (30, 36, 42, 48),
                                  "curtain_x": _span(120, 150, 4)}),
         Template("00015", _t15, {"cx": _span(40, 216, 12), "cy": _span(80, 180, 9), "width": (24, 32, 40)}),
@@ -378,14 +390,14 @@ TEMPLATES = {
                                  "gd": (11, 13, 15)}),
         Template("00017", _t17, {"x": _span(40, 216, 12), "length": _span(80, 130, 6), "gd": (39, 45, 52, 58, 65),
                                  "corner": (14, 28, 42)}),
-        Template("00018", _t18, {"jx": _span(40, 216, 8), "shelf_y": _span(80, 160, 5), "side": (-1, 1),
-                                 "distance": (40, 50, 60, 70)}),
+        Template("00018", _t18, {"jx": _span(40, 216, 8), "shelf_y": _span(80, 160, 9), "side": (-1, 1),
+                                 "distance": (40, 45, 50, 55, 60, 65, 70)}),
         Template("00019", _t19, {"x": _span(30, 226, 10), "slot_x": _span(30, 226, 10), "width": (26, 38, 51),
                                  "gap": (20, 40, 60)}),
-        Template("00020", _t20, {"angle": (28, 36, 45), "channel_x": _span(130, 160, 4), "gx": _span(80, 140, 7),
-                                 "pad_x": (280, 300)}),
-        Template("00021", _t21, {"shelf_y": _span(100, 180, 5), "jx": _span(170, 226, 5), "wall_h": (8, 12, 16),
-                                 "deflector": _span(60, 140, 5)}),
+        Template("00020", _t20, {"angle": (24, 28, 32, 36, 40, 45), "channel_x": _span(130, 160, 4),
+                                 "gx": _span(80, 140, 13), "pad_x": (270, 285, 300)}),
+        Template("00021", _t21, {"shelf_y": _span(120, 200, 5), "cell": (0, 1, 2, 3), "offset": (4, 6, 8, 10, 12),
+                                 "edge": (8, 12, 16), "ceiling": (36, 48, 64), "jx": _span(170, 220, 4)}),
         Template("00022", _t22, {"jx": _span(110, 146, 5), "shelf_y": _span(80, 150, 6), "shelf_x": _span(60, 196, 7),
                                  "gd": (11, 14, 17)}),
         Template("00023", _t23, {"left_y": _span(120, 180, 6), "right_y": _span(5, 50, 6), "gx": _span(30, 90, 5),
