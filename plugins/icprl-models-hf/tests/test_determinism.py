@@ -9,9 +9,10 @@ import sys
 
 import pytest
 
-from icprl_core.models import DecisionRequest
+from icprl_core.models import DecisionRequest, WorldModelQuery
 from icprl_core.plugins import registry
 from icprl_models_hf.policy import HFPolicy
+from icprl_models_hf.world_model import HFWorldModel
 
 
 def _request(env, seed: int) -> DecisionRequest:
@@ -53,3 +54,15 @@ def test_bench_gives_the_same_episodes_with_one_or_two_workers_and_any_batch_siz
     assert len(one) == 4 and all(r["error"] is None for r in one)
     assert len({a["action_text"] for r in one for a in r["attempts"]}) > 1
     assert two == one
+
+
+def test_world_model_replies_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss):
+    env = registry().make_environment(toss)
+    request = _request(env, 5)
+    model = HFWorldModel(str(tiny_model_path), max_new_tokens=8)
+    queries = [WorldModelQuery(request=request, action_text=f"Angle: {a}, Power: 3", temperature=t, seed=i)
+               for i, (a, t) in enumerate([(15, 0.3), (45, 1.0), (75, 0.0), (45, 0.7)])]
+    alone = [model.predict([q])[0] for q in queries]
+    batched = model.predict(queries)
+    assert [p.text for p in batched] == [p.text for p in alone]  # the sampled reply (the random model's is unusable)
+    assert [p.p_succ for p in batched] == pytest.approx([p.p_succ for p in alone], abs=1e-6)

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
@@ -95,6 +96,30 @@ def test_episodes_run_to_the_end_through_a_server_that_fails_and_rate_limits(tin
     assert all(s["world_model_queries"] > 0 for r in searched for a in r.attempts for s in a.search)
     assert world_model.predictions > 0 and world_model.failures == world_model.predictions
     assert policy.client.stats.retries + world_model.client.stats.retries == len(trouble)
+
+
+def test_a_seeded_request_gets_the_same_answers_alone_and_batched(tiny_model_path):
+    from icprl_models_hf.chat import ChatModel
+
+    server = ChatServer(ChatModel(tiny_model_path), "tiny-qwen", 0, max_batch=4, max_new_tokens=MAX_TOKENS,
+                        batch_wait_s=1.0)
+    threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
+    try:
+        def ask(text: str, seed: int) -> list[str]:
+            body = {"model": "tiny-qwen", "messages": [{"role": "user", "content": text}], "n": 3, "seed": seed,
+                    "temperature": 1.0}
+            choices = httpx.post(server.url + "/chat/completions", json=body, timeout=120).json()["choices"]
+            return [c["message"]["content"] for c in choices]
+
+        alone = ask("Angle?", 7)
+        asked = [("a longer question about the power", 1), ("Angle?", 7), ("which?", 2)]
+        with ThreadPoolExecutor(3) as pool:
+            batched = list(pool.map(lambda a: ask(*a), asked))
+        assert server.batcher.batches[-1] == 3  # the three were generated together
+        assert batched[1] == alone and len(set(alone)) > 1
+    finally:
+        server.shutdown()
+        server.server_close()
 
 
 def test_icprl_serve_serves_the_model_on_loopback(tiny_model_path):
