@@ -307,13 +307,15 @@ def _t21(shelf_y, cell, offset, edge, ceiling, jx):
     ramp_x0, ramp_y0, ramp_x1, ramp_y1 = shelf_len + 5, shelf_y - 25, jx - 20, 40
     if top_y > 250 or ramp_x1 - ramp_x0 < 40:
         return None
-    ramp = bar((ramp_x0 + ramp_x1) / 2, (ramp_y0 + ramp_y1) / 2, float(np.hypot(ramp_x1 - ramp_x0, ramp_y0 - ramp_y1)),
-               -float(np.degrees(np.arctan2(ramp_y0 - ramp_y1, ramp_x1 - ramp_x0))))  # fmt: skip
+    ramp_len = float(np.hypot(ramp_x1 - ramp_x0, ramp_y0 - ramp_y1))
+    ramp_angle = -float(np.degrees(np.arctan2(ramp_y0 - ramp_y1, ramp_x1 - ramp_x0)))
+    ramp = bar((ramp_x0 + ramp_x1) / 2, (ramp_y0 + ramp_y1) / 2, ramp_len, ramp_angle)
+    shelf = bar(shelf_len / 2, shelf_y, shelf_len)
+    ceiling_bar = bar((shelf_len + 10) / 2, top_y, shelf_len + 10)
+    post = bar(jx + 26, 40, 80, 90)  # stops a ball that overshoots the jar
     target = jar(jx, 0, 48, 0, "purple", dynamic=False)
     green = ball(gx, shelf_y + T / 2 + 6.5, 13, "green")
-    shelf, top, post = bar(shelf_len / 2, shelf_y, shelf_len), bar((shelf_len + 10) / 2, top_y, shelf_len + 10), bar(
-        jx + 26, 40, 80, 90)
-    return [shelf, ramp, target, post, top, green], green, target
+    return [shelf, ramp, target, post, ceiling_bar, green], green, target
 
 
 # 00022: the blue ball lies in a jar at the bottom of a valley; drop the green ball in beside it.
