@@ -154,6 +154,8 @@ class Registry:
             return component.factory(**options)
         except TypeError as exc:
             raise RegistryError(f"{SINGULAR[kind]} {name!r}: bad options {sorted(options)}: {exc}") from None
+        except (ValueError, FileNotFoundError) as exc:  # the factory refused an option's value (pydantic included)
+            raise RegistryError(f"{SINGULAR[kind]} {name!r}: {_one_line(exc)}") from exc
 
     def make_environment(self, name: str, **options: Any) -> Any:
         return self.build("environments", name, **options)

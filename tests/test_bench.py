@@ -85,7 +85,7 @@ def test_same_seed_same_records_whatever_the_workers(plugin_venv: PluginVenv, tm
         (["--env", "toss", "--runs", "0"], "Invalid value for '--runs'"),
         (["--env", "toss", "--split", "dev"], "unknown split 'dev'"),
         (["--env", "toss", "--env-option", "colour=red"], "bad options"),
-        (["--env", "toss", "--env-option", "mode=sideways"], "toss: cannot be built: ValueError: mode must be"),
+        (["--env", "toss", "--env-option", "mode=sideways"], "environment 'toss': ValueError: mode must be"),
         (["--env", "toss", "--env-option", "tasks=0"], "has no tasks"),
         (["--env", "toss", "--executor", "cloud"], "unknown executor 'cloud'; choose from: local"),
     ],

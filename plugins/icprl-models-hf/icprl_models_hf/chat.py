@@ -18,7 +18,6 @@ import transformers
 from PIL import Image
 from transformers import AutoImageProcessor, AutoModelForImageTextToText, AutoProcessor, AutoTokenizer, LogitsProcessor
 
-from icprl_core.plugins import RegistryError
 from icprl_core.prompting import Prompt
 from icprl_core.seeds import derive_seed
 
@@ -35,9 +34,9 @@ QWEN_CHAT_TEMPLATE = (
 DTYPES = {"float32": torch.float32, "bfloat16": torch.bfloat16, "float16": torch.float16}
 
 
-class BadOption(RegistryError, ValueError):
-    """A backend option that cannot be honoured here (no GPU, unknown dtype, no model folder): a `RegistryError`, so
-    `icprl bench` reports it in one line instead of a traceback."""
+class BadOption(ValueError):
+    """A backend option that cannot be honoured here (no GPU, unknown dtype, no model folder); the core's registry
+    reports it in one line naming the component."""
 
 
 class ModelNotFound(BadOption, FileNotFoundError):
