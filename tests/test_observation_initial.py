@@ -2,7 +2,9 @@
 
 import numpy as np
 
-from icprl_core.models import BenchmarkProtocol, DecisionRequest, HistoryEntry, Observation, PromptPieces, WorldModelQuery
+from icprl_core.models import (
+    BenchmarkProtocol, DecisionRequest, HistoryEntry, Observation, PromptPieces, WorldModelQuery,
+)
 from icprl_core.prompting import vla_prompt, wm_prompt
 
 PIECES = PromptPieces(system="s", task="t", action_format="f", vla_template="$state", wm_template="$state $action")
