@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from icprl_core.models import DecisionRequest
 from icprl_core.prompting import Prompt, PromptImage
 from icprl_models_hf.chat import ChatModel
 from icprl_models_hf.tiny import save_tiny_qwen
@@ -50,3 +51,16 @@ def toss():
 
         reg.register_plugin(toss_plugin, "testenv", "icprl-testenv")
     return "toss"
+
+
+@pytest.fixture()
+def first_train_request():
+    """A decision request on the env's first train task, with the given seed."""
+
+    def make(env, seed: int) -> DecisionRequest:
+        task = env.task_ids("train")[0]
+        env.reset(options={"task_id": task})
+        return DecisionRequest(env=env.protocol.name, task_id=task, protocol=env.protocol,
+                               observation=env.observation, attempt=1, seed=seed, codec=env.codec)
+
+    return make

@@ -9,23 +9,17 @@ import sys
 
 import pytest
 
-from icprl_core.models import DecisionRequest, WorldModelQuery
+from icprl_core.models import WorldModelQuery
 from icprl_core.plugins import registry
 from icprl_models_hf.policy import HFPolicy
 from icprl_models_hf.world_model import HFWorldModel
 
 
-def _request(env, seed: int) -> DecisionRequest:
-    task = env.task_ids("train")[0]
-    env.reset(options={"task_id": task})
-    return DecisionRequest(env="toss", task_id=task, protocol=env.protocol, observation=env.observation, attempt=1,
-                           seed=seed, codec=env.codec)
 
-
-def test_a_requests_samples_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss):
+def test_a_requests_samples_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss, first_train_request):
     env = registry().make_environment(toss)
     policy = HFPolicy(str(tiny_model_path), max_new_tokens=8, temperature=1.0)
-    requests = [_request(env, seed) for seed in (11, 12, 13, 14)]
+    requests = [first_train_request(env, seed) for seed in (11, 12, 13, 14)]
     alone = [policy.propose([r], n=3)[0] for r in requests]
     assert len({text for samples in alone for text in samples}) > 3  # really sampled
     assert policy.propose(requests, n=3) == alone
@@ -56,9 +50,9 @@ def test_bench_gives_the_same_episodes_with_one_or_two_workers_and_any_batch_siz
     assert two == one
 
 
-def test_world_model_replies_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss):
+def test_world_model_replies_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss, first_train_request):
     env = registry().make_environment(toss)
-    request = _request(env, 5)
+    request = first_train_request(env, 5)
     model = HFWorldModel(str(tiny_model_path), max_new_tokens=8)
     queries = [WorldModelQuery(request=request, action_text=f"Angle: {a}, Power: 3", temperature=t, seed=i)
                for i, (a, t) in enumerate([(15, 0.3), (45, 1.0), (75, 0.0), (45, 0.7)])]

@@ -7,22 +7,16 @@ import json
 import pytest
 
 from icprl_core.bench import BenchConfig, run_bench
-from icprl_core.models import AgentConfig, DecisionRequest, SearchConfig
+from icprl_core.models import AgentConfig, SearchConfig
 from icprl_core.plugins import registry
 from icprl_models_hf.policy import HFPolicy
 
 
-def _request(env, seed: int) -> DecisionRequest:
-    task = env.task_ids("train")[0]
-    env.reset(options={"task_id": task})
-    return DecisionRequest(env="toss", task_id=task, protocol=env.protocol, observation=env.observation, attempt=1,
-                           seed=seed, codec=env.codec)
 
-
-def test_propose_gives_n_samples_per_request_from_their_seeds(tiny_model_path, toss):
+def test_propose_gives_n_samples_per_request_from_their_seeds(tiny_model_path, toss, first_train_request):
     env = registry().make_environment(toss)
     policy = HFPolicy(str(tiny_model_path), max_new_tokens=4)
-    requests = [_request(env, 1), _request(env, 2)]
+    requests = [first_train_request(env, 1), first_train_request(env, 2)]
     answers = policy.propose(requests, n=4)
     assert [len(a) for a in answers] == [4, 4] and all(isinstance(t, str) for a in answers for t in a)
     assert policy.propose(requests, n=4) == answers
