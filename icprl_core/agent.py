@@ -59,6 +59,7 @@ class Agent:
     strategy: ScoringStrategy | None = None
     config: SearchConfig = field(default_factory=SearchConfig)
     uses_world_model: bool = False
+    world_model_uses_temperature: bool = True  # False: queries that differ only in temperature are one query
 
     def decide(self, request: DecisionRequest) -> DecisionGen:
         if not self.uses_world_model:
@@ -114,19 +115,23 @@ class Agent:
             },
         )
 
+    def _key(self, query: tuple[str, float]) -> tuple[str, float]:
+        """The cache key of a query: a world model blind to temperature is asked (text, 0.0) once for every τ."""
+        return query if self.world_model_uses_temperature else (query[0], 0.0)
+
     def _combine(self, queries: list[tuple[str, float]], cache: dict[tuple[str, float], float]) -> tuple[float, float]:
-        score = self.strategy.combine([cache[q] for q in queries], self.config)
+        score = self.strategy.combine([cache[self._key(q)] for q in queries], self.config)
         return score.v, score.mu_p
 
-    @staticmethod
     def _fetch(
+        self,
         request: DecisionRequest,
         queries: list[tuple[str, float]],
         cache: dict[tuple[str, float], float],
         failures: list[tuple[str, float]],
     ) -> Generator[Call, Any, None]:
         """Ask the world model for the queries not answered yet in this decision (repeated queries are not recomputed)."""
-        todo = list(dict.fromkeys(q for q in queries if q not in cache))
+        todo = list(dict.fromkeys(key for key in map(self._key, queries) if key not in cache))
         if not todo:
             return
         calls = [

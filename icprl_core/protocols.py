@@ -78,7 +78,11 @@ class Policy(Protocol):
 
 @runtime_checkable
 class WorldModel(Protocol):
-    """Batch-first: p_succ and a natural-language prediction for each (observation, action, temperature)."""
+    """Batch-first: p_succ and a natural-language prediction for each (observation, action, temperature).
+
+    Optional class attributes: `uses_images = False` (the runner skips rendering for it) and `uses_temperature = False`
+    (its answer does not depend on the temperature, so the agent asks each action once per decision).
+    """
 
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]: ...
 

@@ -237,7 +237,9 @@ class Components:
             return Agent(config=self.config.search), None
         if name not in self.strategies:
             self.strategies[name] = registry().build("scoring_strategies", name)
-        return Agent(self.strategies[name], self.config.search, uses_world_model=True), name
+        agent = Agent(self.strategies[name], self.config.search, uses_world_model=True,
+                      world_model_uses_temperature=getattr(self.world_model, "uses_temperature", True))
+        return agent, name
 
     def take_envs(self, job: EpisodeJob, count: int) -> list[Any]:
         key = f"{job.env}|{sorted(job.env_options.items())}"

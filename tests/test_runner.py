@@ -6,9 +6,9 @@ from icprl_testenv.env import TossEnv
 from icprl_core.agent import Agent
 from icprl_core.builtins.mock import MockPolicy
 from icprl_core.builtins.oracle import OracleWorldModel
-from icprl_core.builtins.scoring import PerturbationStrategy
-from icprl_core.models import EpisodeJob, SearchConfig
-from icprl_core.runner import drive, play_episode
+from icprl_core.builtins.scoring import LCBStrategy, PerturbationStrategy
+from icprl_core.models import AgentConfig, EpisodeJob, SearchConfig
+from icprl_core.runner import Components, drive, play_episode
 
 NAMES = {"policy": "scripted", "world_model": None, "strategy": None}
 
@@ -108,16 +108,19 @@ def test_an_episode_that_raises_does_not_lose_the_others():
     assert isinstance(results[0], RuntimeError) and results[1].attempts_used >= 1
 
 
+class CountingOracle(OracleWorldModel):
+    """The oracle, recording every (action, temperature) it is asked and the size of each batch."""
+
+    def __init__(self):
+        self.batches, self.texts = [], []
+
+    def predict(self, queries):
+        self.batches.append(len(queries))
+        self.texts += [(q.action_text, q.temperature) for q in queries]
+        return super().predict(queries)
+
+
 def test_search_batches_first_scores_and_never_repeats_a_query():
-    class CountingOracle(OracleWorldModel):
-        def __init__(self):
-            self.batches, self.texts = [], []
-
-        def predict(self, queries):
-            self.batches.append(len(queries))
-            self.texts += [(q.action_text, q.temperature) for q in queries]
-            return super().predict(queries)
-
     wm = CountingOracle()
     agent = Agent(PerturbationStrategy(), SearchConfig(samples=16, budget=8), uses_world_model=True)
     record = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=wm)
@@ -125,6 +128,24 @@ def test_search_batches_first_scores_and_never_repeats_a_query():
     assert wm.batches[0] > 1  # candidates and their neighbors in one call
     search = record.attempts[0].search[0]
     assert search["stop"] in {"budget", "same_pick", "success"} and search["candidates"] >= 1
+
+
+def test_a_world_model_blind_to_temperature_is_asked_each_action_once_per_decision():
+    config = SearchConfig(samples=16, budget=16, temperatures=8)
+    blind = CountingOracle()  # the oracle declares uses_temperature = False
+    agent = Agent(LCBStrategy(), config, uses_world_model=True, world_model_uses_temperature=False)
+    record = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=blind)
+    texts = [text for text, _ in blind.texts]
+    assert len(texts) == len(set(texts)) == record.attempts[0].search[0]["candidates"]
+    assert {t for _, t in blind.texts} == {0.0}
+
+    seeing = CountingOracle()
+    agent = Agent(LCBStrategy(), config, uses_world_model=True)
+    again = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=seeing)
+    assert len(seeing.texts) >= 8 * len(set(texts))  # K temperatures per candidate, more on re-scoring
+    assert again.attempts[0].action_text == record.attempts[0].action_text  # same answers, same choice
+    built = Components(AgentConfig(world_model="oracle", strategy="lcb")).agent_for(TossEnv())[0]
+    assert built.world_model_uses_temperature is False
 
 
 def test_oracle_does_not_disturb_the_episode():

@@ -1,7 +1,8 @@
 """The `oracle` world model: the environment's own simulator, tried from the current state via snapshot/restore.
 
 p_succ is 1 when the action solves the task, else the env's progress measure. An upper bound for analysis; it is
-deterministic, so `lcb` sees no spread.
+deterministic, so `lcb` sees no spread, and it declares `uses_temperature = False` so that each action is
+simulated once per decision, whatever the temperatures asked.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from icprl_core.models import Prediction, WorldModelQuery
 
 class OracleWorldModel:
     uses_images = False
+    uses_temperature = False  # the simulator is deterministic: one rollout per action and decision
 
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]:
         return [self._try(q) for q in queries]
