@@ -50,7 +50,7 @@ WAIT = CutRopeAction(name="sleep", seconds=5.0)  # ten of these is the longest a
 PLAN_SLEEP_SHARE = 0.4
 SPIKE_CLEARANCE = 40.0  # px between a spike and the solution's path
 OM_NOM_CLEARANCE = 60.0  # px between Om Nom's mouth and any pin, active pin, bubble or air cushion (none hides him)
-DEFAULT_CACHE = Path("/tmp/cutrope_candidates_v2.jsonl")  # rows keyed by family (v1 rows were keyed by box)
+DEFAULT_CACHE = Path("build/cutrope_candidates.jsonl")  # resumable, beside the other builds (git-ignored)
 
 
 # ---- layouts ---------------------------------------------------------------------------------------------------------
@@ -280,6 +280,7 @@ def build(cache: Path, seeds: range | None, max_candidates: int) -> TaskSet | No
             field = next(f for f in tables if f in row)
             tables[field][(row["family"], row["k"])] = row[field]
     pool: list[dict] = []
+    cache.parent.mkdir(parents=True, exist_ok=True)
     with cache.open("a") as out:
 
         def remember(field: str, key: tuple, compute: Callable[[], object]):
