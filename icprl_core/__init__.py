@@ -2,6 +2,7 @@
 
 import pluggy
 
+from icprl_core.answers import json_object
 from icprl_core.env import PhysicsEnv, StepOutcome
 from icprl_core.models import Action, BenchmarkProtocol, Observation, PromptPieces
 from icprl_core.protocols import InvalidAction
@@ -27,5 +28,6 @@ __all__ = [
     "PromptPieces",
     "StepOutcome",
     "hookimpl",
+    "json_object",
     "make",
 ]

@@ -13,6 +13,7 @@ from functools import cached_property
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from icprl_core.answers import json_object
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
 
@@ -109,10 +110,7 @@ class PoolCodec:
         return self.option(speed.group(1).capitalize(), spot.group(1).capitalize(), column)
 
     def _parse_json(self, text: str) -> PoolShot:
-        try:
-            raw = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InvalidAction(f"not valid JSON: {exc.msg}") from None
+        raw = json_object(text, 'like {"phi": degrees, "V0": m/s, "a": side, "b": top}')
         try:
             shot = _ExplicitShot.model_validate(raw)
             return PoolShot(V0=shot.V0, a=shot.a, b=shot.b, phi=None if shot.phi is None else shot.phi % 360.0)

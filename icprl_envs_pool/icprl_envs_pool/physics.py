@@ -571,7 +571,6 @@ class BallSystem:
         reach_acc = np.hypot(A[:, 0], A[:, 1])
         live = self.s != POCKETED
         mov = (self.s == SLIDING) | (self.s == ROLLING)
-        n = len(self.ids)
         for i in balls:
             self._trans[i] = now + trans[i] if live[i] else np.inf
             self._pair[i, :] = np.inf

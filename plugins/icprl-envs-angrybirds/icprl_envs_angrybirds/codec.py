@@ -9,7 +9,6 @@ The discretized space is angle in whole degrees 0–90 and power in steps of 0.0
 from __future__ import annotations
 
 import ast
-import json
 import math
 import re
 from collections.abc import Sequence
@@ -17,6 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 from pydantic import Field
 
+from icprl_core.answers import json_object
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
 
@@ -109,11 +109,8 @@ def _parse_call(source: str) -> Shot:
 
 
 def _parse_json(text: str) -> Shot:
-    try:
-        data = json.loads(text)
-    except (json.JSONDecodeError, RecursionError) as exc:
-        raise InvalidAction(f"bad JSON: {exc}"[:200]) from None
-    if not isinstance(data, dict) or set(data) != {"angle", "power"}:
+    data = json_object(text, 'with exactly "angle" and "power"')
+    if set(data) != {"angle", "power"}:
         raise InvalidAction('the JSON form is an object with exactly "angle" and "power"')
     return make_shot(data["angle"], data["power"])
 

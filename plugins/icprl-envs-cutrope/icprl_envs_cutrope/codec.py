@@ -9,7 +9,6 @@ action with a clear message, and so that the discretized space (`actions()`) and
 
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,6 +17,7 @@ from typing import Literal
 import numpy as np
 from pydantic import ValidationError, model_validator
 
+from icprl_core.answers import json_object
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
 
@@ -142,13 +142,7 @@ class CutRopeCodec:
         return self._validate({"name": name, **arguments})
 
     def _parse_json(self, text: str) -> CutRopeAction:
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise InvalidAction(f"not valid JSON: {exc.msg}") from None
-        if not isinstance(data, dict):
-            raise InvalidAction("the JSON form of an action is an object with a 'name'")
-        return self._validate(data)
+        return self._validate(json_object(text, "with a 'name'"))
 
     @staticmethod
     def _validate(data: dict) -> CutRopeAction:

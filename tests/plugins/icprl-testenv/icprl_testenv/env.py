@@ -6,7 +6,6 @@ of up to 4 steps), `carry` (the state carries over; each step is an attempt).
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import re
@@ -15,7 +14,7 @@ import time
 import numpy as np
 from PIL import Image, ImageDraw
 
-from icprl_core import Action, BenchmarkProtocol, InvalidAction, PhysicsEnv, PromptPieces, StepOutcome
+from icprl_core import Action, BenchmarkProtocol, InvalidAction, PhysicsEnv, PromptPieces, StepOutcome, json_object
 from icprl_core.env import keyframe_indices
 
 G = 9.81
@@ -50,12 +49,7 @@ class TossCodec:
     def parse(self, text: str) -> Toss:
         text = text.strip()
         if text.startswith("{"):
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise InvalidAction(f"bad JSON: {exc}") from None
-            if not isinstance(data, dict):
-                raise InvalidAction("the JSON form is an object with angle and power")
+            data = json_object(text, "with angle and power")
             angle, power = data.get("angle"), data.get("power")
         else:
             m = self.pattern.search(text)

@@ -1,0 +1,25 @@
+"""Reading the JSON form of an action from an untrusted answer: parsed, never evaluated, and every failure one line."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from icprl_core.protocols import InvalidAction
+
+
+def _reject_constant(name: str) -> Any:
+    raise InvalidAction(f"not valid JSON: {name} is not a finite number")
+
+
+def json_object(text: str, form: str) -> dict[str, Any]:
+    """The JSON object `text` holds, or InvalidAction; `form` says what the object should be, for the message."""
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise InvalidAction(f"not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise InvalidAction("not valid JSON: nested too deeply") from None
+    if not isinstance(data, dict):
+        raise InvalidAction(f"the JSON form is an object {form}")
+    return data
