@@ -1,6 +1,7 @@
 """`icprl bench` as a user runs it: outputs, resume after SIGKILL, workers, config errors, report and show."""
 
 import json
+import pathlib
 import signal
 import subprocess
 import time
@@ -52,6 +53,46 @@ def test_sigkill_halfway_then_resume_records_every_episode_exactly_once(plugin_v
     plugin_venv.icprl(*args, "--resume", check=True)
     lines = episodes(out)
     assert len(lines) == 40 and len({key(e) for e in lines}) == 40
+
+
+def children(pid):
+    """The processes whose parent is `pid` (from /proc)."""
+    found = []
+    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def alive(pid):
+    try:
+        state = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not pathlib.Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_workers_exit_when_the_bench_is_killed(plugin_venv: PluginVenv, tmp_path):
+    args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.2", "--workers", "2",
+            "--batch-size", "1", "--out", str(tmp_path / "run")]
+    proc = subprocess.Popen([plugin_venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (tmp_path / "run" / "episodes.jsonl").exists():
+        time.sleep(0.05)
+    workers = children(proc.pid)
+    assert len(workers) >= 2  # two workers (and the resource tracker)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 20
+    while time.time() < deadline and any(map(alive, workers)):
+        time.sleep(0.1)
+    assert not any(map(alive, workers))
 
 
 def test_torn_last_line_is_dropped_on_resume(plugin_venv: PluginVenv, tmp_path):

@@ -3,12 +3,29 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
+import threading
+import time
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from icprl_core import hookimpl
 from icprl_core.models import EpisodeJob, EpisodeRecord
 from icprl_core.protocols import EpisodeBatchFn
+
+
+PARENT_CHECK_S = 1.0
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Worker initializer: a worker whose parent is gone (killed, even with SIGKILL) exits instead of running on."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 class LocalExecutor:
@@ -25,7 +42,8 @@ class LocalExecutor:
                 yield work(batch)
             return
         # spawn, not fork: model backends (torch) and physics engines do not survive a fork reliably
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_exit_with_parent, initargs=(os.getpid(),))
         queue = list(batches)
         running = set()
         while queue or running:
