@@ -15,10 +15,14 @@ from icprl_core.protocols import EpisodeBatchFn
 
 
 PARENT_CHECK_S = 1.0
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
-def _exit_with_parent(parent: int) -> None:
-    """Worker initializer: a worker whose parent is gone (killed, even with SIGKILL) exits instead of running on."""
+def _start_worker(parent: int, threads: int) -> None:
+    """Worker initializer: share the cores between the workers (as loky does), unless the user set the thread
+    variables, and exit when the parent is gone (killed, even with SIGKILL) instead of running on."""
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, str(threads))
 
     def watch() -> None:
         while os.getppid() == parent:
@@ -42,8 +46,9 @@ class LocalExecutor:
                 yield work(batch)
             return
         # spawn, not fork: model backends (torch) and physics engines do not survive a fork reliably
+        threads = max(1, (os.cpu_count() or 1) // self.workers)  # torch's OpenMP pool reads them when first used
         self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_exit_with_parent, initargs=(os.getpid(),))
+                                         initializer=_start_worker, initargs=(os.getpid(), threads))
         queue = list(batches)
         running = set()
         while queue or running:
