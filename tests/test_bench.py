@@ -1,6 +1,7 @@
 """`icprl bench` as a user runs it: outputs, resume after SIGKILL, workers, config errors, report and show."""
 
 import json
+import os
 import pathlib
 import signal
 import subprocess
@@ -93,6 +94,26 @@ def test_workers_exit_when_the_bench_is_killed(plugin_venv: PluginVenv, tmp_path
     while time.time() < deadline and any(map(alive, workers)):
         time.sleep(0.1)
     assert not any(map(alive, workers))
+
+
+def test_ctrl_c_with_workers_stops_at_once_and_resume_finishes(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "run"
+    args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.3", "--runs", "2",
+            "--workers", "2", "--batch-size", "8", "--out", str(out)]
+    proc = subprocess.Popen([plugin_venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "episodes.jsonl").exists():
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
+    started = time.time()
+    _, err = proc.communicate(timeout=30)
+    assert time.time() - started < 4  # not after the batches queued to the workers (each takes seconds here)
+    assert proc.returncode != 0 and b"Traceback" not in err
+    partial = episodes(out)
+    assert 1 <= len(partial) < 40
+    plugin_venv.icprl(*args, "--resume", check=True)
+    assert len({key(e) for e in episodes(out)}) == 40
 
 
 def test_torn_last_line_is_dropped_on_resume(plugin_venv: PluginVenv, tmp_path):

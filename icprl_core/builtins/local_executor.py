@@ -51,13 +51,25 @@ class LocalExecutor:
                                          initializer=_start_worker, initargs=(os.getpid(), threads))
         queue = list(batches)
         running = set()
-        while queue or running:
-            while queue and len(running) < 2 * self.workers:  # a short queue keeps a kill from losing much
-                running.add(self._pool.submit(work, queue.pop(0)))
-            done, running = wait(running, return_when=FIRST_COMPLETED)
-            for future in done:
-                yield future.result()
+        try:
+            while queue or running:
+                while queue and len(running) < 2 * self.workers:  # a short queue keeps a kill from losing much
+                    running.add(self._pool.submit(work, queue.pop(0)))
+                done, running = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    yield future.result()
+        except BaseException:  # Ctrl-C, a failed batch, or the consumer gone: stop the workers now
+            self._terminate()
+            raise
         self.close()
+
+    def _terminate(self) -> None:
+        """Stop the workers without waiting for their batches (the pool has no public way before Python 3.14)."""
+        if self._pool is not None:
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                process.terminate()
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
 
     def close(self) -> None:
         if self._pool is not None:
