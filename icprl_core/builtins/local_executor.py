@@ -20,7 +20,11 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 
 def _start_worker(parent: int, threads: int) -> None:
     """Worker initializer: share the cores between the workers (as loky does), unless the user set the thread
-    variables, and exit when the parent is gone (killed, even with SIGKILL) instead of running on."""
+    variables, and exit when the parent is gone (killed, even with SIGKILL) instead of running on.
+
+    The variables reach the math libraries a worker loads after it starts (torch, its OpenMP and MKL); without them
+    two workers on two cores run four spinning threads, and a torch world model runs 5.6x slower
+    (`benchmarks/worker_threads.py`)."""
     for name in THREAD_VARIABLES:
         os.environ.setdefault(name, str(threads))
 
@@ -46,7 +50,7 @@ class LocalExecutor:
                 yield work(batch)
             return
         # spawn, not fork: model backends (torch) and physics engines do not survive a fork reliably
-        threads = max(1, (os.cpu_count() or 1) // self.workers)  # torch's OpenMP pool reads them when first used
+        threads = max(1, (os.cpu_count() or 1) // self.workers)
         self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_start_worker, initargs=(os.getpid(), threads))
         queue = list(batches)
