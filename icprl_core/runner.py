@@ -56,14 +56,15 @@ def play_episode(
     with_observation: bool = True,
 ) -> EpisodeGen:
     """Play one episode of up to K attempts; yields model calls, returns the record."""
-    protocol = env.protocol
+    started = time.perf_counter()
+    env.reset(seed=job.seed, options={"task_id": job.task_id})
+    protocol = env.protocol  # read after the reset: an env may fit it to the task (Angry Birds: a step per bird)
     max_attempts = min(job.attempts or protocol.max_attempts, protocol.max_attempts)
     history: list[HistoryEntry] = []
     attempts: list[AttemptRecord] = []
-    started = time.perf_counter()
     game_over = False
     for k in range(1, max_attempts + 1):
-        if k == 1 or protocol.resets_between_attempts:
+        if k > 1 and protocol.resets_between_attempts:
             env.reset(seed=job.seed, options={"task_id": job.task_id})
         steps: list[StepRecord] = []
         searches: list[dict[str, Any]] = []

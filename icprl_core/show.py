@@ -38,8 +38,8 @@ def render_attempt_gif(
         raise ValueError(f"episode {record.task_id} has attempts 1..{len(record.attempts)}, not {attempt}")
     env = registry().make_environment(env_name, **options)
     env.record_keyframes = True
-    protocol = env.protocol
     env.reset(seed=record.seed, options={"task_id": record.task_id})
+    protocol = env.protocol  # after the reset, as the runner reads it
     frames: list[np.ndarray] = []
     for past in record.attempts[:attempt]:
         if past.index > 1 and protocol.resets_between_attempts:

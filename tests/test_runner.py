@@ -66,6 +66,24 @@ def test_multi_step_attempt_records_its_steps():
     assert record.attempts[0].action_text.count("\n") == 3
 
 
+class StepsPerTask(TossEnv):
+    """A multi-step toss whose steps per attempt depend on the task, as Angry Birds' birds per level do."""
+
+    def _load(self, task_id):
+        super()._load(task_id)
+        steps = 1 + int(task_id.split("-")[1]) % 3
+        self.protocol = self.protocol.model_copy(update={"max_steps_per_attempt": steps})
+
+
+def test_the_protocol_is_the_one_the_env_fits_to_the_task_after_its_reset():
+    env = StepsPerTask(mode="steps")
+    lengths = {}
+    for task in ("toss-03", "toss-01", "toss-02"):  # 1 step, then 2, then 3, on the same env object
+        record = play(env, Scripted([]), task=task)
+        lengths[task] = len(record.attempts[0].steps or [None])
+    assert lengths == {"toss-03": 1, "toss-01": 2, "toss-02": 3}
+
+
 def test_carry_over_env_keeps_its_state_between_attempts():
     env = TossEnv(mode="carry")
     env.reset(options={"task_id": "toss-01"})
