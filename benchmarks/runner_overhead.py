@@ -1,7 +1,7 @@
 """Runner overhead per attempt, against stepping the same env with the same actions in a bare loop.
 
-Baseline: reset + step with the recorded action texts, nothing else. Runner: `run_batch` (the episode runner with the
-MOCK policy, history, records). Both on the projectile test env (`tests/plugins/icprl-testenv`), whose physics is
+Baseline: reset + the same step the runner takes (`icprl_core.env.act`, no observation after it) with the recorded
+action texts, nothing else. Runner: `run_batch` (the episode runner with the MOCK policy, history, records). Both on the projectile test env (`tests/plugins/icprl-testenv`), whose physics is
 nearly free, so the difference is the runner's own cost. Prints both per-attempt times and their ratio.
 """
 
@@ -18,6 +18,7 @@ from icprl_testenv.env import TossEnv  # noqa: E402
 
 from icprl_core.agent import Agent  # noqa: E402
 from icprl_core.builtins.mock import MockPolicy  # noqa: E402
+from icprl_core.env import act  # noqa: E402
 from icprl_core.models import EpisodeJob  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 
@@ -38,7 +39,7 @@ def run_bare(env, plans):
     for task_id, texts in plans:
         for text in texts:
             env.reset(seed=0, options={"task_id": task_id})
-            env.step(text)
+            act(env, text)  # the step the runner takes: no observation built after it
 
 
 def main() -> None:
