@@ -41,16 +41,22 @@ def _image(data: pathlib.Path, relative: str) -> np.ndarray:
 
 def example_prompts(data: pathlib.Path) -> list[tuple[Any, Any, int]]:
     """(prompt, target reply, label) per curated example, prompts built from each env's own WM template."""
-    protocols: dict[str, Any] = {}
+    envs: dict[str, Any] = {}
+    protocols: dict[tuple[str, str], Any] = {}
     items = []
     for example in load_examples(data):
-        if example.env not in protocols:
-            protocols[example.env] = registry().make_environment(example.env).protocol
+        key = (example.env, example.task_id)
+        if key not in protocols:  # the protocol after the task's reset, as the runner reads it (Angry Birds fits it)
+            if example.env not in envs:
+                envs[example.env] = registry().make_environment(example.env)
+            env = envs[example.env]
+            env.reset(options={"task_id": example.task_id})
+            protocols[key] = env.protocol
         observation = Observation(
             image=_image(data, example.initial), annotated=_image(data, example.annotated),
             text=example.observation_text,
         )
-        request = DecisionRequest(env=example.env, task_id=example.task_id, protocol=protocols[example.env],
+        request = DecisionRequest(env=example.env, task_id=example.task_id, protocol=protocols[key],
                                   observation=observation, attempt=1, seed=0)
         prompt = wm_prompt(WorldModelQuery(request=request, action_text=example.action_text))
         items.append((prompt, format_reply(example.annotation, example.label), int(example.label)))
