@@ -1,7 +1,7 @@
 """Episodes per second with W local workers: the `local` executor (each worker's OpenMP, OpenBLAS and MKL get
 cpu_count // W threads) against the baseline of a plain spawn process pool running the same batches with the
-libraries' default threads (every worker takes every core: the executor before it shared them). Same jobs, same batches, in this run; prints
-both rates, their ratio, and whether the episodes came out the same.
+libraries' default threads (every worker takes every core: the executor before it shared them). Same jobs, same
+batches, in this run; prints both rates, their ratio, and whether the episodes came out the same.
 
     python benchmarks/worker_threads.py [--env pooltool] [--tasks 16] [--workers 2] [--world-model torch]
 """

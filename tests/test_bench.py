@@ -19,6 +19,18 @@ def key(e):
     return e["env"], e["task_id"], e["run"]
 
 
+def wait_until(condition, timeout):
+    """Poll `condition` until it holds or `timeout` seconds pass."""
+    deadline = time.time() + timeout
+    while time.time() < deadline and not condition():
+        time.sleep(0.05)
+
+
+def start_bench(venv, args, **popen):
+    return subprocess.Popen([venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
+                            stderr=popen.pop("stderr", subprocess.DEVNULL), **popen)
+
+
 def test_outputs_follow_the_schema(plugin_venv: PluginVenv, tmp_path):
     out = tmp_path / "run"
     plugin_venv.icprl("bench", "--env", "toss", "--runs", "2", "--out", str(out), check=True)
@@ -39,14 +51,9 @@ def test_sigkill_halfway_then_resume_records_every_episode_exactly_once(plugin_v
     out = tmp_path / "run"
     args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.02", "--runs", "2",
             "--batch-size", "1", "--out", str(out)]
-    proc = subprocess.Popen([plugin_venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while time.time() < deadline:
-        path = out / "episodes.jsonl"
-        if path.exists() and len(path.read_text().splitlines()) >= 10:
-            break
-        time.sleep(0.05)
+    proc = start_bench(plugin_venv, args)
+    path = out / "episodes.jsonl"
+    wait_until(lambda: path.exists() and len(path.read_text().splitlines()) >= 10, 60)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     partial = len((out / "episodes.jsonl").read_text().splitlines())
@@ -56,43 +63,36 @@ def test_sigkill_halfway_then_resume_records_every_episode_exactly_once(plugin_v
     assert len(lines) == 40 and len({key(e) for e in lines}) == 40
 
 
+def proc_stat(path):
+    """The fields of a /proc/PID/stat after the command name (state, parent, ...), or None once the process is gone."""
+    try:
+        return path.read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
 def children(pid):
-    """The processes whose parent is `pid` (from /proc)."""
-    found = []
-    for stat in pathlib.Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid:
-            found.append(int(stat.parent.name))
-    return found
+    """The processes whose parent is `pid`."""
+    return [int(path.parent.name) for path in pathlib.Path("/proc").glob("[0-9]*/stat")
+            if (fields := proc_stat(path)) and int(fields[1]) == pid]
 
 
 def alive(pid):
-    try:
-        state = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+    fields = proc_stat(pathlib.Path(f"/proc/{pid}/stat"))
+    return fields is not None and fields[0] != "Z"
 
 
 @pytest.mark.skipif(not pathlib.Path("/proc/self/stat").exists(), reason="reads /proc")
 def test_workers_exit_when_the_bench_is_killed(plugin_venv: PluginVenv, tmp_path):
     args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.2", "--workers", "2",
             "--batch-size", "1", "--out", str(tmp_path / "run")]
-    proc = subprocess.Popen([plugin_venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    deadline = time.time() + 60
-    while time.time() < deadline and not (tmp_path / "run" / "episodes.jsonl").exists():
-        time.sleep(0.05)
+    proc = start_bench(plugin_venv, args)
+    wait_until((tmp_path / "run" / "episodes.jsonl").exists, 60)
     workers = children(proc.pid)
     assert len(workers) >= 2  # two workers (and the resource tracker)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    deadline = time.time() + 20
-    while time.time() < deadline and any(map(alive, workers)):
-        time.sleep(0.1)
+    wait_until(lambda: not any(map(alive, workers)), 20)
     assert not any(map(alive, workers))
 
 
@@ -100,11 +100,8 @@ def test_ctrl_c_with_workers_stops_at_once_and_resume_finishes(plugin_venv: Plug
     out = tmp_path / "run"
     args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.3", "--runs", "2",
             "--workers", "2", "--batch-size", "8", "--out", str(out)]
-    proc = subprocess.Popen([plugin_venv.python, "-m", "icprl_core", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.time() + 60
-    while time.time() < deadline and not (out / "episodes.jsonl").exists():
-        time.sleep(0.05)
+    proc = start_bench(plugin_venv, args, stderr=subprocess.PIPE, start_new_session=True)
+    wait_until((out / "episodes.jsonl").exists, 60)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
     started = time.time()
     _, err = proc.communicate(timeout=30)

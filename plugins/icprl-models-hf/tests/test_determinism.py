@@ -15,7 +15,6 @@ from icprl_models_hf.policy import HFPolicy
 from icprl_models_hf.world_model import HFWorldModel
 
 
-
 def test_a_requests_samples_are_the_same_alone_and_inside_a_larger_batch(tiny_model_path, toss, first_train_request):
     env = registry().make_environment(toss)
     policy = HFPolicy(str(tiny_model_path), max_new_tokens=8, temperature=1.0)

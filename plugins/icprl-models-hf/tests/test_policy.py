@@ -12,7 +12,6 @@ from icprl_core.plugins import registry
 from icprl_models_hf.policy import HFPolicy
 
 
-
 def test_propose_gives_n_samples_per_request_from_their_seeds(tiny_model_path, toss, first_train_request):
     env = registry().make_environment(toss)
     policy = HFPolicy(str(tiny_model_path), max_new_tokens=4)
