@@ -1,18 +1,7 @@
-"""Collecting every distribution's tests from the repository root, pytest's importlib mode names a test module after
-its path (icprl_envs_pool/tests/test_env.py → icprl_envs_pool.tests.test_env) and fills in missing parent modules with
-placeholders — which would shadow the installed packages of the same names. Importing them first keeps the real ones.
-"""
+"""Root pytest configuration: end the process with pytest's own status once it is done."""
 
-import importlib
-
-for _package in ("icprl_envs_phyre", "icprl_envs_pool"):
-    try:
-        importlib.import_module(_package)
-    except ImportError:  # that distribution is not installed; its tests will say so
-        pass
-
-import os  # noqa: E402
-import sys  # noqa: E402
+import os
+import sys
 
 _exit_status = {}
 
