@@ -1,6 +1,6 @@
 """`PhysicsEnv`: the gymnasium Env every benchmark environment subclasses, so that a new one is short to write.
 
-A subclass supplies the physics and drawing (`_load`, `_apply`, `_idle`, `_render_raw`, `_render_annotated`,
+A subclass supplies its task set (`tasks`, see `icprl_core.tasks`), the physics and drawing (`_load`, `_apply`, `_idle`, `_render_raw`, `_render_annotated`,
 `_state_text`); this class does the rest: parsing the action text through the codec, the attempt/step protocol and
 its termination, `info` (valid, error, solved, progress, keyframes), the observation (raw, annotated, text), and
 `snapshot()`/`restore()` by deterministic replay (override them where the engine can copy its state faster).
@@ -18,7 +18,8 @@ import numpy as np
 from gymnasium import spaces
 
 from icprl_core.models import Action, BenchmarkProtocol, Observation
-from icprl_core.protocols import ActionCodec, InvalidAction
+from icprl_core.protocols import ActionCodec, InvalidAction, TaskSet
+from icprl_core.tasks import UnknownTask
 
 KEYFRAMES = 5
 TEXT_CHARSET = string.printable  # gymnasium's Text space defaults to alphanumerics only
@@ -75,6 +76,7 @@ class PhysicsEnv(gymnasium.Env):
 
     protocol: BenchmarkProtocol
     codec: ActionCodec
+    tasks: TaskSet
     image_shape: tuple[int, int] = (256, 256)
     default_split: str = "test"
 
@@ -97,15 +99,16 @@ class PhysicsEnv(gymnasium.Env):
 
     # ---- what a subclass supplies -------------------------------------------------------------------------------
     def task_ids(self, split: str = "test") -> list[str]:
-        """The task ids of a split, in the split's fixed order."""
-        raise NotImplementedError
+        """The task ids of a split, in the split's fixed order; `UnknownSplit` names the splits there are."""
+        return self.tasks.ids(split)
 
-    def solutions(self, task_id: str) -> list[str]:
-        """Recorded solving action texts of a task (from the env's own solver), for data curation and checks."""
-        return []
+    def solutions(self, task_id: str) -> list[tuple[str, ...]]:
+        """The recorded solving plays of a task (`icprl_core.tasks`), for curation and the conformance kit."""
+        return self.tasks.solutions(task_id)
 
     def _load(self, task_id: str) -> None:
-        """Build the world of a task in its initial state. Raise KeyError for an unknown id."""
+        """Build the world of a task (one the task set holds) in its initial state. An env whose prompts or step
+        count depend on the task sets `self.protocol` here: the runner reads it after each reset."""
         raise NotImplementedError
 
     def _apply(self, action: Action) -> StepOutcome:
@@ -136,6 +139,9 @@ class PhysicsEnv(gymnasium.Env):
         if task_id is None:
             ids = self.task_ids(self.default_split)
             task_id = ids[int(self.np_random.integers(len(ids)))]
+        if str(task_id) not in self.tasks:
+            first = next((ids[0] for split in self.tasks.splits if (ids := self.tasks.ids(split))), None)
+            raise UnknownTask(self.protocol.name, str(task_id), first)
         self._load(str(task_id))
         self.task_id = str(task_id)
         self._actions = []

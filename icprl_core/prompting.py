@@ -16,6 +16,33 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from icprl_core.models import DecisionRequest, HistoryEntry, PromptPieces, StepRecord, WorldModelQuery
 
+RUNNER_PLACEHOLDERS = frozenset({"system", "task", "action_format", "state", "history", "attempt", "max_attempts"})
+"""What the runner fills in the VLA template; the WM template may also use `$action`. Nothing else may be left."""
+
+
+class PromptError(ValueError):
+    """An env's prompt pieces still hold a `$placeholder` nobody fills: a model would read it literally."""
+
+
+def unfilled_placeholders(pieces: PromptPieces) -> dict[str, list[str]]:
+    """The placeholders left in each piece that nothing will fill (empty when the pieces are complete)."""
+    allowed = {"vla_template": RUNNER_PLACEHOLDERS, "wm_template": RUNNER_PLACEHOLDERS | {"action"}}
+    left = {}
+    for name in ("system", "task", "action_format", "vla_template", "wm_template"):
+        found = set(string.Template(getattr(pieces, name)).get_identifiers()) - allowed.get(name, frozenset())
+        if found:
+            left[name] = sorted(found)
+    return left
+
+
+def check_pieces(pieces: PromptPieces, env: str, task_id: str) -> None:
+    """PromptError naming the env, the task and the first placeholder left, instead of a silently wrong prompt."""
+    left = unfilled_placeholders(pieces)
+    if left:
+        piece, names = next(iter(left.items()))
+        raise PromptError(f"{env} task {task_id!r}: its prompt still holds ${names[0]} (in {piece}); the env must fill "
+                          "it for the task after reset")
+
 
 class PromptTemplates:
     """An env's prompt files, `prompts/<name>.txt` inside its package: `system`, `task`, `action_format`, `vla`, `wm`.
@@ -105,6 +132,7 @@ def _observation_images(request: DecisionRequest) -> list[PromptImage]:
 def vla_prompt(request: DecisionRequest) -> Prompt:
     """The policy prompt: current observation, the history of failed attempts with their keyframes, the format."""
     pieces = request.protocol.prompts
+    check_pieces(pieces, request.env, request.task_id)
     history = history_text(request.history)
     if request.steps:
         history += "\n" + steps_text(request.steps)
@@ -128,6 +156,7 @@ def wm_prompt(query: WorldModelQuery) -> Prompt:
     """The world-model prompt: the observation and one candidate action; the reply is JSON with p_succ."""
     request = query.request
     pieces = request.protocol.prompts
+    check_pieces(pieces, request.env, request.task_id)
     text = string.Template(pieces.wm_template).safe_substitute(
         system=pieces.system,
         task=pieces.task,

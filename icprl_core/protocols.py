@@ -52,13 +52,37 @@ class ActionCodec(Protocol):
 
 
 @runtime_checkable
+class TaskSet(Protocol):
+    """An env's tasks (`icprl_core.tasks.TaskIndex` is the ready one): splits, ids, recorded solving plays."""
+
+    @property
+    def splits(self) -> tuple[str, ...]:
+        """The split names, `test` among them; every split's ids are unique and in a fixed order."""
+
+    def ids(self, split: str) -> list[str]:
+        """The ids of a split in its fixed order, or `UnknownSplit` (a KeyError naming the splits there are)."""
+
+    def solutions(self, task_id: str) -> list[tuple[str, ...]]:
+        """Recorded solving plays (action texts from the reset, one per step), possibly none; each one solves."""
+
+    def __contains__(self, task_id: object) -> bool: ...
+
+
+@runtime_checkable
 class Environment(Protocol):
-    """A gymnasium Env with the benchmark's additions (see `icprl_core.env.PhysicsEnv`)."""
+    """A gymnasium Env with the benchmark's additions (see `icprl_core.env.PhysicsEnv`); what the conformance kit
+    `icprl_core.testing.check_env_plugin` checks.
+
+    After `reset(options={"task_id": ...})`, `protocol` and `codec` are those of that task: its prompt pieces name the
+    task's own action ranges, with no `$placeholder` left but the runner's (`prompting.RUNNER_PLACEHOLDERS`)."""
 
     protocol: BenchmarkProtocol
     codec: ActionCodec
+    tasks: TaskSet
 
     def task_ids(self, split: str = "test") -> list[str]: ...
+
+    def solutions(self, task_id: str) -> list[tuple[str, ...]]: ...
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]: ...
 

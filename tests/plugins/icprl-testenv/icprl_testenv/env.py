@@ -16,16 +16,18 @@ from PIL import Image, ImageDraw
 
 from icprl_core import Action, BenchmarkProtocol, InvalidAction, PhysicsEnv, PromptPieces, StepOutcome, json_object
 from icprl_core.env import keyframe_indices
+from icprl_core.tasks import TaskIndex
 
 G = 9.81
 ANGLES = (15, 30, 45, 60, 75)
 POWERS = (1, 2, 3, 4, 5)
 WORLD_W = 24.0
 PX = 4  # pixels per metre
+INSTRUCTIONS = "Answer `Angle: A, Power: P` with A in 15, 30, 45, 60, 75 and P in 1-5."
 PROMPTS = PromptPieces(
     system="You throw a ball.",
     task="Land the ball on the red target.",
-    action_format="Angle: A, Power: P",
+    action_format=INSTRUCTIONS,
     vla_template="$task\n$history\nAnswer with $action_format.",
     wm_template="$task\nAction: $action\nAnswer with JSON.",
 )
@@ -42,7 +44,7 @@ def landing(angle: int, power: int) -> float:
 
 
 class TossCodec:
-    instructions = "Answer `Angle: A, Power: P` with A in 15, 30, 45, 60, 75 and P in 1-5."
+    instructions = INSTRUCTIONS
     epsilon = 1.0
     pattern = re.compile(r"angle\s*[:=]\s*(-?\d+)\s*,?\s*power\s*[:=]\s*(-?\d+)", re.I)
 
@@ -112,24 +114,12 @@ class TossEnv(PhysicsEnv):
         )
         rng = np.random.default_rng(7)
         self._targets = [float(rng.uniform(4.0, 19.0)) for _ in range(tasks)]
+        ids = [f"toss-{i:02d}" for i in range(len(self._targets))]
+        self.tasks = TaskIndex("toss", {"test": ids[1::2], "train": ids[0::2], "all": ids})
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
 
-    def task_ids(self, split="test"):
-        ids = [f"toss-{i:02d}" for i in range(len(self._targets))]
-        if split == "train":
-            return ids[0::2]
-        if split == "test":
-            return ids[1::2]
-        if split == "all":
-            return ids
-        raise KeyError(split)
-
     def _load(self, task_id):
-        try:
-            index = int(task_id.split("-")[1])
-            self.target = self._targets[index]
-        except (IndexError, ValueError):
-            raise KeyError(f"unknown toss task {task_id!r}") from None
+        self.target = self._targets[int(task_id.split("-")[1])]
         self.box = self.target - 3.0
         self.last_landing = None
         self.trail: list[tuple[float, float]] = []
