@@ -6,6 +6,7 @@ from icprl_core.answers import json_object
 from icprl_core.env import PhysicsEnv, StepOutcome
 from icprl_core.models import Action, BenchmarkProtocol, Observation, PromptPieces
 from icprl_core.protocols import InvalidAction
+from icprl_core.tasks import TaskIndex, UnknownSplit, UnknownTask
 
 __version__ = "0.1.0"
 
@@ -27,6 +28,9 @@ __all__ = [
     "PhysicsEnv",
     "PromptPieces",
     "StepOutcome",
+    "TaskIndex",
+    "UnknownSplit",
+    "UnknownTask",
     "hookimpl",
     "json_object",
     "make",

@@ -74,8 +74,8 @@ def plan_jobs(config: BenchConfig) -> list[EpisodeJob]:
             raise BenchError(f"{env_name}: cannot be built: {type(exc).__name__}: {exc}") from None
         try:
             ids = env.task_ids(config.split)
-        except KeyError as exc:
-            raise BenchError(f"{env_name}: unknown split {config.split!r} ({exc})") from None
+        except KeyError as exc:  # UnknownSplit: its line names the env and the splits it has
+            raise BenchError(str(exc).strip("'\"")) from None
         finally:
             env.close()
         if not ids:
@@ -110,7 +110,10 @@ def prepare_out(config: BenchConfig, out: Path, resume: bool) -> list[EpisodeRec
         if saved.identity() != config.identity():
             changed = sorted(k for k in config.identity() if saved.identity().get(k) != config.identity().get(k))
             raise BenchError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
-        return results.load()
+        try:
+            return results.load()
+        except ValueError as exc:  # CorruptResults: its line names the file and the line
+            raise BenchError(str(exc)) from None
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(config_path, config.model_dump_json(indent=2) + "\n")
     return []

@@ -252,10 +252,11 @@ def report(dirs, out) -> None:
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--annotator", default="template", show_default=True)
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
+@click.option("--executor", default="local", show_default=True)
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 @click.option("--out", type=click.Path(path_type=Path), required=True)
-@click.option("--resume", is_flag=True, help="Continue the dataset in --out, skipping finished tasks.")
-def curate(envs, split, tasks, cap, seed, annotator, workers, env_opts, out, resume) -> None:
+@click.option("--resume", is_flag=True, help="Continue the dataset in --out (same configuration), skipping finished tasks.")
+def curate(envs, split, tasks, cap, seed, annotator, workers, executor, env_opts, out, resume) -> None:
     """Curate a balanced world-model dataset (solving and diverse failing actions, keyframes, annotations)."""
     from rich.console import Console
     from rich.progress import Progress
@@ -271,9 +272,9 @@ def curate(envs, split, tasks, cap, seed, annotator, workers, env_opts, out, res
             progress.update(bar, completed=done, total=total, description=f"{env_name} {task_id}")
 
         try:
-            counts = run_curate(config, out, workers=workers, resume=resume, on_task=update)
+            counts = run_curate(config, out, workers=workers, resume=resume, on_task=update, executor=executor)
         except (RegistryError, ValueError, KeyError) as exc:
-            raise click.ClickException(str(exc)) from None
+            raise click.ClickException(str(exc).strip("'\"")) from None
     click.echo(f"{counts['tasks']} tasks: {counts['positives']} solving and {counts['negatives']} failing examples in {out}/")
 
 

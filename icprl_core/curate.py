@@ -1,12 +1,20 @@
 """World-model data curation (paper, Algorithm "World Model Dataset Curation"; SPEC §7).
 
-Per task: S = the solving actions (the env's recorded solutions where it has them, else every action of the
-discretized space that solves), capped; F = as many failing actions, each sampled uniformly and kept only when its
-distance to every chosen action is ≥ ε; each action of S ∪ F is simulated from the initial state, its 5 post-action
-keyframes kept, and an annotator writes its text (grounding, chain reaction, label).
+Per task: S = the solving actions (the first actions of the env's recorded solving plays that solve by the label
+below, then every action of the discretized space that does, or as many uniform samples where the space has no
+enumeration), capped; F = as many failing actions, each sampled uniformly and kept only when its distance to every
+chosen action is ≥ ε; each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept, and
+an annotator writes its text (grounding, chain reaction, label).
+
+The label of an action is the outcome of the attempt it begins when nothing else is done: in a multi-step env
+(Kinetix, Angry Birds, Cut the Rope) the attempt's remaining steps are no-op windows (the empty answer: the world
+runs on as if the model had said nothing), so p_succ is "this decision alone solves the task from here"; in a one-step
+env and where each step is an attempt (Pooltool), the step's own outcome. The keyframes are those of the action's
+own step.
 
 Dataset format `icprl-wm-v1` (a folder):
-- `manifest.json`: format, envs, split, seed, cap, annotator.
+- `manifest.json`: format and the configuration (envs, split, tasks, cap, seed, annotator, env options);
+  `--resume` refuses a different one.
 - `examples.jsonl`: one example per line: `id`, `env`, `task_id`, `action_text`, `label` (1 solved, 0 failed),
   `progress`, `events` (the simulator's sentences), `annotation` (the annotator's text), `observation_text`,
   `initial` and `annotated` (PNG paths of the task's initial images, relative to the folder) and `frames` (the 5
@@ -17,11 +25,10 @@ Dataset format `icprl-wm-v1` (a folder):
 
 from __future__ import annotations
 
+import functools
 import json
-import multiprocessing
 import re
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +43,12 @@ from icprl_core.seeds import derive_seed
 
 FORMAT = "icprl-wm-v1"
 MAX_FAILURE_TRIES = 200
+MAX_SOLVING_TRIES = 400  # uniform samples tried for solving actions where the action space has no enumeration
+MAX_ENUMERATION = 4096  # a finite action space larger than this is sampled instead
+
+
+class CurateError(ValueError):
+    """A curation the user can fix (a split an env lacks, a changed configuration on --resume); one line."""
 
 
 class CurateConfig(BaseModel):
@@ -68,20 +81,31 @@ def _safe(name: str) -> str:
 
 
 def _simulate(env: Any, task_id: str, text: str) -> dict[str, Any]:
+    """The info of the action's step from the task's initial state, `solved` set by the label (module docstring)."""
     env.reset(options={"task_id": task_id})
-    return act(env, text)[3]
+    _, terminated, truncated, info = act(env, text)
+    solved = info["solved"]
+    if env.protocol.max_steps_per_attempt > 1:
+        while not (terminated or truncated or solved):
+            _, terminated, truncated, rest = act(env, "")  # a no-op window
+            solved = rest["solved"]
+    return {**info, "solved": bool(solved)}
 
 
 def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator) -> list[str]:
-    """Phase 1: the recorded solutions, or an enumeration of the discretized space; at most `cap`, spread evenly."""
-    recorded = list(env.solutions(task_id))
-    if recorded:
-        found = recorded
-    elif hasattr(env.codec, "actions"):
-        env.record_keyframes = False
-        found = [env.codec.format(a) for a in env.codec.actions() if _simulate(env, task_id, env.codec.format(a))["solved"]]
-    else:
-        raise ValueError(f"{env.protocol.name}: no recorded solutions and no finite action space to enumerate")
+    """Phase 1: the first actions of the recorded plays that solve by the label, else those of the discretized space
+    (enumerated, or sampled where it has no enumeration); at most `cap`, spread evenly."""
+    env.record_keyframes = False
+    plays = env.solutions(task_id)
+    alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: a one-step one by itself
+    longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
+    found = list(dict.fromkeys(alone + [text for text in longer if _simulate(env, task_id, text)["solved"]]))
+    if not found:
+        space = env.codec.actions() if hasattr(env.codec, "actions") else None
+        if space is None or len(space) > MAX_ENUMERATION:
+            space = [env.codec.sample(rng) for _ in range(MAX_SOLVING_TRIES)]
+        texts = dict.fromkeys(env.codec.format(a) for a in space)
+        found = [text for text in texts if _simulate(env, task_id, text)["solved"]]
     if len(found) > cap:
         found = [found[i] for i in sorted(rng.choice(len(found), cap, replace=False))]
     return found
@@ -150,46 +174,79 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str, out: Path) ->
     return examples
 
 
-def _work(args: tuple[CurateConfig, str, str, Path]) -> tuple[str, str, list[dict[str, Any]]]:
-    config, env_name, task_id, out = args
-    return env_name, task_id, curate_task(config, env_name, task_id, out)
+def curate_batch(config: CurateConfig, out: Path, jobs: list[tuple[str, str]]) -> list[tuple[str, str, list[dict]]]:
+    """What an executor runs in a worker: curate each (env, task) of the batch."""
+    return [(env_name, task_id, curate_task(config, env_name, task_id, out)) for env_name, task_id in jobs]
+
+
+def _task_ids(config: CurateConfig) -> list[tuple[str, str]]:
+    jobs = []
+    for env_name in config.envs:
+        env = registry().make_environment(env_name, **config.env_options.get(env_name, {}))
+        try:
+            ids = env.task_ids(config.split)
+        except KeyError as exc:  # UnknownSplit: its line names the splits the env has
+            raise CurateError(str(exc).strip("'\"")) from None
+        finally:
+            env.close()
+        jobs += [(env_name, t) for t in (ids[: config.tasks] if config.tasks else ids)]
+    return jobs
+
+
+def _open_dataset(config: CurateConfig, out: Path, resume: bool) -> None:
+    """Create `out`, or check on --resume that it holds a dataset of this very configuration."""
+    manifest = out / "manifest.json"
+    wanted = {"format": FORMAT, **config.model_dump()}
+    if manifest.exists():
+        if not resume:
+            raise CurateError(f"{out} already holds a dataset: pass --resume to continue it, or another --out")
+        try:
+            saved = json.loads(manifest.read_text())
+        except (OSError, ValueError) as exc:
+            raise CurateError(f"{manifest}: unreadable ({exc})") from None
+        changed = sorted(k for k in wanted if saved.get(k) != wanted[k])
+        if changed:
+            raise CurateError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
+        return
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(manifest, json.dumps(wanted, indent=2) + "\n")
 
 
 def curate(
     config: CurateConfig, out: Path, workers: int = 1, resume: bool = False,
-    on_task: Callable[[str, str, int, int], None] | None = None,
+    on_task: Callable[[str, str, int, int], None] | None = None, executor: str = "local",
+    executor_options: dict[str, Any] | None = None,
 ) -> dict[str, int]:
-    """Curate a dataset into `out` (resumable); returns counts of tasks, positives and negatives."""
+    """Curate a dataset into `out` (resumable) on an executor (batches of one task, so a kill loses at most the tasks
+    in flight); returns counts of tasks, positives and negatives."""
     reg = registry()
     for env_name in config.envs:
         reg.get("environments", env_name)
     reg.get("annotators", config.annotator)
-    manifest = out / "manifest.json"
-    if manifest.exists() and not resume:
-        raise ValueError(f"{out} already holds a dataset: pass --resume to continue it, or another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write(manifest, json.dumps({"format": FORMAT, **config.model_dump()}, indent=2) + "\n")
+    reg.get("executors", executor)
+    jobs = _task_ids(config)
+    _open_dataset(config, out, resume)
     done = _finished_tasks(out)
-    jobs = []
-    for env_name in config.envs:
-        env = reg.make_environment(env_name, **config.env_options.get(env_name, {}))
-        ids = env.task_ids(config.split)
-        env.close()
-        ids = ids[: config.tasks] if config.tasks else ids
-        jobs += [(config, env_name, t, out) for t in ids if (env_name, t) not in done]
+    jobs = [job for job in jobs if job not in done]
     counts = {"tasks": 0, "positives": 0, "negatives": 0}
     total = len(jobs)
-    for env_name, task_id, examples in _map(jobs, workers):
-        with open(out / "examples.jsonl", "a", encoding="utf-8") as handle:
-            for example in examples:
-                handle.write(json.dumps(example) + "\n")
-        with open(out / "done.jsonl", "a", encoding="utf-8") as handle:
-            handle.write(json.dumps({"env": env_name, "task_id": task_id, "examples": len(examples)}) + "\n")
-        counts["tasks"] += 1
-        counts["positives"] += sum(e["label"] for e in examples)
-        counts["negatives"] += sum(1 - e["label"] for e in examples)
-        if on_task:
-            on_task(env_name, task_id, counts["tasks"], total)
+    options = {"workers": workers} if executor == "local" else {}
+    runner = reg.build("executors", executor, **{**options, **(executor_options or {})})
+    try:
+        for results in runner.run(functools.partial(curate_batch, config, out), [[job] for job in jobs]):
+            for env_name, task_id, examples in results:
+                with open(out / "examples.jsonl", "a", encoding="utf-8") as handle:
+                    for example in examples:
+                        handle.write(json.dumps(example) + "\n")
+                with open(out / "done.jsonl", "a", encoding="utf-8") as handle:
+                    handle.write(json.dumps({"env": env_name, "task_id": task_id, "examples": len(examples)}) + "\n")
+                counts["tasks"] += 1
+                counts["positives"] += sum(e["label"] for e in examples)
+                counts["negatives"] += sum(1 - e["label"] for e in examples)
+                if on_task:
+                    on_task(env_name, task_id, counts["tasks"], total)
+    finally:
+        runner.close()
     return counts
 
 
@@ -212,14 +269,6 @@ def _finished_tasks(out: Path) -> set[tuple[str, str]]:
                     keep.append(line)
         atomic_write(examples_path, "".join(keep))
     return done
-
-
-def _map(jobs: list[tuple], workers: int) -> Iterator[tuple[str, str, list[dict[str, Any]]]]:
-    if workers <= 1:
-        yield from map(_work, jobs)
-        return
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        yield from pool.map(_work, jobs)
 
 
 def load_examples(data: Path) -> list[Example]:

@@ -140,8 +140,7 @@ class PhysicsEnv(gymnasium.Env):
             ids = self.task_ids(self.default_split)
             task_id = ids[int(self.np_random.integers(len(ids)))]
         if str(task_id) not in self.tasks:
-            first = next((ids[0] for split in self.tasks.splits if (ids := self.tasks.ids(split))), None)
-            raise UnknownTask(self.protocol.name, str(task_id), first)
+            raise UnknownTask.of(self.protocol.name, str(task_id), self.tasks)
         self._load(str(task_id))
         self.task_id = str(task_id)
         self._actions = []

@@ -1,7 +1,8 @@
 """Results on disk: `episodes.jsonl` appended and flushed per episode, summaries written atomically.
 
 A run killed mid-write leaves at most one torn last line; loading drops it (and truncates the file there) so that a
-resumed run appends cleanly and records every episode exactly once.
+resumed run appends cleanly and records every episode exactly once. A complete line that is not a record (an edited
+or damaged file) is an error naming its line, and the file is left as it was.
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ from pydantic import ValidationError
 from icprl_core.models import EpisodeRecord
 
 EPISODES = "episodes.jsonl"
+
+
+class CorruptResults(ValueError):
+    """A complete line of a results file that is not an episode record."""
 
 
 def episode_key(record: EpisodeRecord) -> tuple[str, str, int]:
@@ -31,7 +36,7 @@ class ResultsFile:
             return []
         data = self.path.read_bytes()
         records, good_until, offset = [], 0, 0
-        for line in data.splitlines(keepends=True):
+        for number, line in enumerate(data.splitlines(keepends=True), start=1):
             offset += len(line)
             if not line.endswith(b"\n"):
                 break  # torn by a kill: everything before it stands
@@ -39,7 +44,9 @@ class ResultsFile:
                 try:
                     records.append(EpisodeRecord.model_validate_json(line))
                 except ValidationError as exc:
-                    raise ValueError(f"{self.path}: line is not an episode record: {exc.errors()[0]['msg']}") from None
+                    reason = exc.errors()[0]["msg"]
+                    raise CorruptResults(f"{self.path}, line {number}: not an episode record ({reason}); nothing was "
+                                         "changed: repair or remove that line, or start another --out") from None
             good_until = offset
         if good_until < len(data):
             with open(self.path, "r+b") as handle:

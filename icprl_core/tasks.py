@@ -44,6 +44,13 @@ class UnknownTask(KeyError):
         self.env, self.task_id, self.example = env, task_id, example
         super().__init__(str(self))
 
+    @classmethod
+    def of(cls, env: str, task_id: str, tasks: Any) -> UnknownTask:
+        """The error for a task set (any `TaskSet`), with an id of its test split, or of its first, as the example."""
+        splits = sorted(tasks.splits, key=lambda s: s != "test")
+        example = next((ids[0] for split in splits if (ids := tasks.ids(split))), None)
+        return cls(env, task_id, example)
+
     def __str__(self) -> str:
         hint = f" (its ids look like {self.example!r})" if self.example else ""
         return f"{self.env} has no task {self.task_id!r}{hint}"
@@ -86,8 +93,7 @@ class TaskIndex:
     def check(self, task_id: str) -> None:
         """UnknownTask unless the set holds the id."""
         if task_id not in self._members:
-            first = next((ids[0] for ids in self.split_ids.values() if ids), None)
-            raise UnknownTask(self.env, task_id, first)
+            raise UnknownTask.of(self.env, task_id, self)
 
     def __contains__(self, task_id: object) -> bool:
         return task_id in self._members

@@ -2,6 +2,7 @@
 
 import json
 import re
+import subprocess
 from pathlib import Path
 
 from venvs import PluginVenv
@@ -23,6 +24,9 @@ def test_readme_example_plugin_installs_and_runs(fresh_venv: PluginVenv, tmp_pat
     listing = fresh_venv.listing()
     assert "toss" in {e["name"] for e in listing["environments"]}
     assert "optimist" in {e["name"] for e in listing["scoring_strategies"]}
+    check = subprocess.run([fresh_venv.python, "-c", "from icprl_core.testing import check_env_plugin as c; "
+                            "print(len(c('toss').checks))"], capture_output=True, text=True)
+    assert check.returncode == 0, check.stderr  # the example meets the env contract it documents
     out = tmp_path / "run"
     fresh_venv.icprl("bench", "--env", "toss", "--world-model", "oracle", "--strategy", "optimist", "--samples", "8",
                      "--out", str(out), check=True)

@@ -1,11 +1,17 @@
-"""Throwaway virtual environments that see this Python's packages (icprl among them) and install test plugins."""
+"""Throwaway virtual environments that see this Python's packages (icprl among them) and install test plugins.
+
+They see what the running interpreter sees, whether it is the base Python or a virtual environment itself: a `.pth`
+file adds this interpreter's site directories after the throwaway venv's own (`system_site_packages=True` would add
+the *base* interpreter's instead, which inside a venv or a tox env lacks icprl)."""
 
 from __future__ import annotations
 
 import json
 import os
+import site
 import subprocess
 import sys
+import sysconfig
 import venv
 from pathlib import Path
 
@@ -17,8 +23,12 @@ class PluginVenv:
 
     def __init__(self, path: Path) -> None:
         self.path = path
-        venv.EnvBuilder(system_site_packages=True, with_pip=False).create(path)
+        venv.EnvBuilder(system_site_packages=False, with_pip=False).create(path)
         self.python = str(path / "bin" / "python")
+        own = subprocess.run([self.python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                             check=True, capture_output=True, text=True).stdout.strip()
+        Path(own, "_icprl_parent_site.pth").write_text(
+            "import site; " + "; ".join(f"site.addsitedir({d!r})" for d in parent_site_dirs()) + "\n")
 
     def pip(self, *args: str) -> None:
         subprocess.run(
@@ -46,3 +56,11 @@ class PluginVenv:
 
     def listing(self, env: dict | None = None) -> dict:
         return json.loads(self.icprl("list", "--json", env=env, check=True).stdout)
+
+
+def parent_site_dirs() -> list[str]:
+    """The site directories this interpreter reads (its own, and the base's where it is a venv that includes them)."""
+    dirs = [sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"], *site.getsitepackages()]
+    if site.ENABLE_USER_SITE:
+        dirs.append(site.getusersitepackages())
+    return [d for d in dict.fromkeys(dirs) if d in sys.path and Path(d).is_dir()]
