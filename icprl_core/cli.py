@@ -265,16 +265,19 @@ def curate(envs, split, tasks, cap, seed, annotator, workers, executor, env_opts
 
     config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, seed=seed, annotator=annotator,
                           env_options=env_options(env_opts, list(envs)))
-    with Progress(console=Console(stderr=True)) as progress:
-        bar = progress.add_task("curating", total=None)
+    progress = Progress(console=Console(stderr=True))
+    bar = progress.add_task("curating", total=None)
 
-        def update(env_name, task_id, done, total):
-            progress.update(bar, completed=done, total=total, description=f"{env_name} {task_id}")
+    def update(env_name, task_id, done, total):
+        progress.start()  # on the first finished task: a run that cannot start prints its one error line alone
+        progress.update(bar, completed=done, total=total, description=f"{env_name} {task_id}")
 
-        try:
-            counts = run_curate(config, out, workers=workers, resume=resume, on_task=update, executor=executor)
-        except (RegistryError, ValueError, KeyError) as exc:
-            raise click.ClickException(str(exc).strip("'\"")) from None
+    try:
+        counts = run_curate(config, out, workers=workers, resume=resume, on_task=update, executor=executor)
+    except (RegistryError, ValueError, KeyError) as exc:
+        raise click.ClickException(str(exc).strip("'\"")) from None
+    finally:
+        progress.stop()
     click.echo(f"{counts['tasks']} tasks: {counts['positives']} solving and {counts['negatives']} failing examples in {out}/")
 
 

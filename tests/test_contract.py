@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from icprl_testenv.env import PROMPTS, TossCodec, TossEnv
+from installed import ENVS, each_env, installed
 from venvs import PluginVenv
 
 from icprl_core.models import DecisionRequest
@@ -111,15 +112,12 @@ def test_resume_on_a_corrupt_line_names_it_and_changes_nothing(plugin_venv: Plug
     assert path.read_bytes() == before
 
 
-ENVS = ["phyre", "iphyre", "pooltool", "kinetix", "angrybirds", "cutrope"]
-
-
 def icprl(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "icprl_core", *args], capture_output=True, text=True, cwd=cwd,
                           timeout=300)
 
 
-@pytest.mark.parametrize("env", ENVS)
+@pytest.mark.parametrize("env", each_env())
 def test_an_unknown_split_is_one_line_naming_the_splits(env, tmp_path):
     result = icprl("bench", "--env", env, "--split", "nope", "--out", str(tmp_path / "run"))
     assert result.returncode != 0
@@ -128,6 +126,7 @@ def test_an_unknown_split_is_one_line_naming_the_splits(env, tmp_path):
     assert "test" in lines[0]
 
 
+@installed("phyre")
 def test_show_of_an_unknown_task_is_one_line(tmp_path):
     result = icprl("show", "--env", "phyre", "--task", "99999:999", "--out", str(tmp_path / "x.png"))
     assert result.returncode != 0
@@ -135,6 +134,7 @@ def test_show_of_an_unknown_task_is_one_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("Error: phyre has no task '99999:999' (its ids look like '0"), lines
 
 
+@installed(*ENVS)
 def test_every_env_is_made_from_the_repository_root():
     code = f"import icprl_core; print(sorted(type(icprl_core.make(n)).__name__ for n in {ENVS!r}))"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=300)

@@ -1,8 +1,12 @@
 """`icprl curate`: balanced solving/failing examples with keyframes and annotations, resumable; `train-wm` errors."""
 
 import json
+import subprocess
+import sys
 
+import pytest
 from icprl_testenv.env import TossCodec
+from installed import each_env
 from venvs import PluginVenv
 
 
@@ -43,3 +47,31 @@ def test_curate_builds_a_balanced_diverse_dataset_and_resumes(plugin_venv: Plugi
 def test_train_wm_names_the_backends_that_can_train(plugin_venv: PluginVenv, tmp_path):
     result = plugin_venv.icprl("train-wm", "--backend", "oracle", "--data", str(tmp_path), "--out", str(tmp_path / "m"))
     assert result.returncode != 0 and "has no trainer" in result.stderr
+
+
+def test_curate_on_two_workers_gives_the_same_examples_and_resume_checks_the_configuration(plugin_venv, tmp_path):
+    args = ["curate", "--env", "toss", "--split", "all", "--cap", "2"]
+    one, two = tmp_path / "one", tmp_path / "two"
+    plugin_venv.icprl(*args, "--out", str(one), check=True)
+    plugin_venv.icprl(*args, "--workers", "2", "--out", str(two), check=True)
+
+    def examples(out):
+        return sorted((e["id"], e["action_text"], e["label"]) for e in map(json.loads, (out / "examples.jsonl").open()))
+
+    assert examples(one) == examples(two) and any(label for _, _, label in examples(one))
+    changed = plugin_venv.icprl(*args, "--cap", "3", "--out", str(one), "--resume")
+    assert changed.returncode != 0
+    assert changed.stderr.strip().splitlines() == [f"Error: --resume with a different configuration (cap changed) than {one}"]
+    nope = plugin_venv.icprl("curate", "--env", "toss", "--split", "nope", "--out", str(tmp_path / "x"))
+    assert nope.stderr.strip().splitlines() == ["Error: toss has no split 'nope'; its splits: test, train, all"]
+    assert not (tmp_path / "x").exists()  # nothing written for a run that cannot start
+
+
+@pytest.mark.parametrize("env", each_env())
+def test_curate_runs_on_every_env_train_split(env, tmp_path):
+    out = tmp_path / "data"
+    done = subprocess.run([sys.executable, "-m", "icprl_core", "curate", "--env", env, "--split", "train", "--tasks", "2",
+                           "--cap", "2", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("2 tasks: ")
+    assert len((out / "done.jsonl").read_text().splitlines()) == 2
