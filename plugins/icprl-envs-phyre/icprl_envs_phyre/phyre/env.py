@@ -1,7 +1,8 @@
 """`PhyreEnv`: the PHYRE-style environment (SPEC §6). One gymnasium episode is one attempt: place one red ball.
 
 Tasks come from the project's generated set (package data) or, with `task_file=`, from any file in the reference
-schema (`ball_tasks_dev.json.gz`: PHYRE's official scenes). Splits follow `tasks.split_ids` (`fold` selects the fold).
+schema (`ball_tasks_dev.json.gz`: PHYRE's official scenes). Splits and solving plays come from `tasks.task_set`
+(`fold` selects the fold).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from icprl_envs_phyre.phyre.prompts import prompt_pieces
 from icprl_envs_phyre.phyre.render import annotate_grid, render_scene
 from icprl_envs_phyre.phyre.scene import SCENE_SIZE, Task
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
-from icprl_envs_phyre.phyre.tasks import load_task_file, packaged_tasks, split_ids
+from icprl_envs_phyre.phyre.tasks import task_set
 
 MAX_ATTEMPTS = 10
 
@@ -52,22 +53,14 @@ class PhyreEnv(PhysicsEnv):
             prompts=prompt_pieces(),
         )
         self.codec = PhyreCodec(self.protocol.prompts.action_format)
-        self.tasks: tuple[Task, ...] = load_task_file(task_file) if task_file else packaged_tasks()
-        self._by_id = {task.task_id: task for task in self.tasks}
         self.fold = int(fold)
+        self.tasks, self._by_id = task_set(task_file or None, self.fold)
+        self.tasks.ids(split)  # refuses an unknown split now rather than at the first reset
         self.default_split = split
-        split_ids(self.tasks, split, self.fold)  # validates split and fold now rather than at the first reset
         self._simulators: dict[str, TaskSimulator] = {}
         self.task: Task | None = None
 
     # ---- PhysicsEnv ----------------------------------------------------------------------------------------------
-    def task_ids(self, split: str = "test") -> list[str]:
-        return split_ids(self.tasks, split, self.fold)
-
-    def solutions(self, task_id: str) -> list[str]:
-        """The discretized actions the project's solver recorded as solving the task (reference tasks have none)."""
-        return [self.codec.format(CellAction(cell=c, radius=r)) for c, r in self._by_id[task_id].solving_actions]
-
     def simulator(self, task_id: str) -> TaskSimulator:
         """The (cached) simulator of a task, for solvers and oracles."""
         if task_id not in self._simulators:

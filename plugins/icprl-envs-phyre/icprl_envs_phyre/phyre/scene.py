@@ -8,16 +8,21 @@ action before it simulates anything: the range check, the quantization and the o
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from icprl_envs_phyre.phyre.codec import CELLS, RADII
 
 SCENE_SIZE = 256
 MAX_RADIUS_PX = 32.0  # 256 // 8
 MIN_RADIUS_PX = 2.0
 OCCLUSION_EPS = 1e-5  # PHYRE's slack in the overlap test: merely touching is allowed
 
+Unit = Annotated[float, Field(ge=0.0, le=1.0)]  # a component of PHYRE's normalized ball action
+Cell = Annotated[int, Field(ge=1, le=CELLS)]
+Radius = Annotated[int, Field(ge=1, le=RADII)]
 Color = Literal["white", "red", "green", "blue", "purple", "gray", "black", "light_red"]
 ShapeType = Literal["ball", "bar", "jar", "standingsticks", "undefined"]
 
@@ -90,8 +95,8 @@ class Task(BaseModel):
     description: str = ""
     goal: Goal
     scene: SceneSpec
-    solutions: list[tuple[float, float, float]] = Field(default_factory=list)
-    solving_actions: list[tuple[int, int]] = Field(default_factory=list)  # (cell, radius) of `solutions`, when known
+    solutions: list[tuple[Unit, Unit, Unit]] = Field(default_factory=list)
+    solving_actions: list[tuple[Cell, Radius]] = Field(default_factory=list)  # `solutions` as (cell, radius), if known
 
     @model_validator(mode="after")
     def _goal_in_scene(self) -> "Task":
