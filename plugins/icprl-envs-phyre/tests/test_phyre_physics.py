@@ -2,6 +2,7 @@
 
 import gzip
 import json
+from pathlib import Path
 
 import pytest
 
@@ -11,22 +12,20 @@ from icprl_envs_phyre.phyre.scene import ActionRejected, Goal, SceneSpec, Task, 
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
 from icprl_envs_phyre.phyre.tasks import parse_tasks
 
-REFERENCE = "/work/shared/reference/phyre/ball_tasks_dev.json.gz"
+SCENES = Path(__file__).parent / "data" / "phyre" / "ball_tasks_first.json.gz"  # see data/phyre/README.md
 
 
 @pytest.fixture(scope="module")
 def reference():
-    raw = json.load(gzip.open(REFERENCE, "rt"))
+    raw = json.load(gzip.open(SCENES, "rt"))
     return [(item, task) for item, task in zip(raw, parse_tasks(raw))]
 
 
 def test_phyre_stable_solutions_solve_and_the_empty_scene_does_not(reference):
-    # The first stable solution of the first dev task of every template (the benchmark script covers all of them).
-    firsts = {}
-    for item, task in reference:
-        firsts.setdefault(task.template, (item, task))
+    # The first stable solution of the first dev task of every template (benchmarks/phyre_fidelity.py: all of them).
+    assert sorted({task.template for _, task in reference}) == [f"{i:05d}" for i in range(25)]
     solved = 0
-    for item, task in firsts.values():
+    for item, task in reference:
         simulator = TaskSimulator(task)
         assert not simulator.evaluate(None).solved, task.task_id
         solved += simulator.evaluate(tuple(item["reference"]["stable_solutions"][0])).solved
