@@ -9,24 +9,24 @@ ones, >= 95% of the unstable ones (an unstable solution is one where a half-pixe
 from __future__ import annotations
 
 import argparse
-import gzip
-import json
 import time
 from collections import defaultdict
 
+from icprl_core.tasks import read_json_file
+from icprl_core.testing import reference_path
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
 from icprl_envs_phyre.phyre.tasks import parse_tasks
-
-REFERENCE = "/work/shared/reference/phyre/ball_tasks_dev.json.gz"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", default=REFERENCE)
+    parser.add_argument("--reference", default=reference_path("phyre", "ball_tasks_dev.json.gz"),
+                        help="PHYRE's dev scenes (default: shared/reference/phyre/ball_tasks_dev.json.gz)")
     parser.add_argument("--templates", default="", help="comma-separated template ids (default: all)")
     args = parser.parse_args()
-    with gzip.open(args.reference, "rt") as fh:
-        raw = json.load(fh)
+    if args.reference is None:
+        parser.error("no shared/reference/phyre/ball_tasks_dev.json.gz here: pass --reference PATH")
+    raw = read_json_file(args.reference)
     wanted = set(filter(None, args.templates.split(",")))
     raw = [r for r in raw if not wanted or r["template"] in wanted]
     tasks = parse_tasks(raw)

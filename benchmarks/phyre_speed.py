@@ -5,7 +5,7 @@ Baseline: a bare Box2D loop that builds the same world (same bodies, same ball) 
 our run took, with no goal test, no early-stop test and no action checks. Targets: >= 300 simulations/s and at most
 1.5x the bare loop's time.
 
-    nice -n 15 python benchmarks/phyre_speed.py [--tasks-per-template 4] [--actions 5]
+    nice -n 15 python benchmarks/phyre_speed.py [--reference PATH] [--tasks-per-template 4] [--actions 5]
 """
 
 from __future__ import annotations
@@ -16,12 +16,11 @@ import time
 import Box2D
 import numpy as np
 
+from icprl_core.testing import reference_path
 from icprl_envs_phyre.phyre.physics import GRAVITY, POSITION_ITERATIONS, TIME_STEP, VELOCITY_ITERATIONS, to_metres
 from icprl_envs_phyre.phyre.physics import DENSITY, FRICTION, RESTITUTION
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
 from icprl_envs_phyre.phyre.tasks import load_task_file
-
-REFERENCE = "/work/shared/reference/phyre/ball_tasks_dev.json.gz"
 
 
 def bare_run(simulator: TaskSimulator, ball, steps: int) -> None:
@@ -39,11 +38,14 @@ def bare_run(simulator: TaskSimulator, ball, steps: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", default=REFERENCE)
+    parser.add_argument("--reference", default=reference_path("phyre", "ball_tasks_dev.json.gz"),
+                        help="PHYRE's dev scenes (default: shared/reference/phyre/ball_tasks_dev.json.gz)")
     parser.add_argument("--tasks-per-template", type=int, default=4)
     parser.add_argument("--actions", type=int, default=5, help="random valid actions per task")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
+    if args.reference is None:
+        parser.error("no shared/reference/phyre/ball_tasks_dev.json.gz here: pass --reference PATH")
     tasks = load_task_file(args.reference)
     per_template: dict[str, int] = {}
     chosen = []
