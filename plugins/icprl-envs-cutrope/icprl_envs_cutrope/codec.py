@@ -220,16 +220,30 @@ class CutRopeCodec:
     def mock(self, rng: np.random.Generator, history: Sequence[HistoryEntry]) -> str:
         """DeepPHY's MOCK: a uniform choice among unused pins, active pins, air cushions and present bubbles
         (taps 1–5 uniform); a one-second sleep once nothing is left to act on."""
-        scene = self._scene() or SceneView()
-        choices = [("cut_pin", i) for i in scene.pins]
-        choices += [("cut_active_pin", i) for i in scene.unused_active_pins]
-        choices += [("tap_air_cushion", i) for i in scene.air_cushions]
-        choices += [("pop_bubble", i) for i in scene.bubbles]
+        choices = _mock_choices(self._scene() or SceneView())
         if not choices:
             return self.format(CutRopeAction(name="sleep", seconds=1.0))
         name, ident = choices[int(rng.integers(len(choices)))]
         times = int(rng.integers(1, MAX_TAPS + 1)) if name == "tap_air_cushion" else None
         return self.format(CutRopeAction(name=name, id=ident, times=times))
+
+    @property
+    def mock_invalid_share(self) -> float:
+        """The share of MOCK's answers that do not parse in the current state: an unused active pin is one of its
+        choices before it holds a rope, when naming it is invalid (DeepPHY's MOCK does the same)."""
+        scene = self._scene() or SceneView()
+        choices = _mock_choices(scene)
+        ropeless = [i for name, i in choices if name == "cut_active_pin" and i not in scene.active_pins]
+        return len(ropeless) / len(choices) if choices else 0.0
+
+
+def _mock_choices(scene: SceneView) -> list[tuple[str, int]]:
+    """(action name, id) of every object MOCK may pick now, in the order its draw indexes them."""
+    choices = [("cut_pin", i) for i in scene.pins]
+    choices += [("cut_active_pin", i) for i in scene.unused_active_pins]
+    choices += [("tap_air_cushion", i) for i in scene.air_cushions]
+    choices += [("pop_bubble", i) for i in scene.bubbles]
+    return choices
 
 
 def _integer(key: str, value: str) -> int:

@@ -117,3 +117,18 @@ def test_mock_chooses_uniformly_among_what_is_left(codec):
     assert {a for a in answers if a.startswith("[tap")} == {f"[tap_air_cushion(id=1, times={t})]" for t in range(1, 6)}
     empty = CutRopeCodec(lambda: SceneView())
     assert empty.mock(rng, []) == "[sleep(seconds=1)]"
+
+
+def test_mock_documents_the_share_of_its_answers_that_do_not_parse(codec):
+    """Active pin 1 has no rope yet: one of MOCK's five choices, an answer the scene refuses."""
+    assert codec.mock_invalid_share == pytest.approx(1 / 5)
+    rng = np.random.default_rng(2)
+    answers = [codec.mock(rng, []) for _ in range(1000)]
+    refused = 0
+    for answer in answers:
+        try:
+            codec.parse(answer)
+        except InvalidAction:
+            refused += 1
+    assert refused / len(answers) == pytest.approx(1 / 5, abs=0.04)
+    assert CutRopeCodec(lambda: SceneView()).mock_invalid_share == 0.0
