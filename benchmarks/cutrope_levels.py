@@ -36,9 +36,9 @@ def main() -> None:
     env = CutRopeEnv(record_keyframes=False)
     ids = env.task_ids()
     start = time.perf_counter()
-    solved = [t for t in ids if play(env, t, env.solutions.get(t, []))]
+    solved = [t for t in ids if any(play(env, t, list(p)) for p in env.solutions(t))]
     by_waiting = [t for t in ids if play(env, t, [WAIT] * env.protocol.max_steps_per_attempt)]
-    lengths = Counter(len(env.solutions[t]) for t in ids)
+    lengths = Counter(len(p) for t in ids for p in env.solutions(t))
     print(f"levels: {len(ids)}; boxes: {dict(Counter(t.split('-')[0] for t in ids))}")
     print(f"recorded solutions that solve: {len(solved)}/{len(ids)} (baseline {len(ids)}/{len(ids)})")
     print(f"levels solved by waiting alone: {len(by_waiting)}/{len(ids)} (baseline 0/{len(ids)}) {by_waiting}")

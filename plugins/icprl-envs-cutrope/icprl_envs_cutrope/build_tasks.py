@@ -1,6 +1,8 @@
-"""Builds the shipped task set: 88 levels in five boxes of rising difficulty, each with a recorded solution.
+"""Builds the shipped task set: 88 test levels in five boxes of rising difficulty and the generated train levels,
+each with a recorded solution.
 
-    nice -n 15 python -m icprl_envs_cutrope.build_tasks [--cache FILE] [--seeds A:B]
+    nice -n 15 python -m icprl_envs_cutrope.build_tasks [--cache FILE] [--seeds A:B]   # the test set, then train
+    nice -n 15 python -m icprl_envs_cutrope.build_tasks --train   # only the train levels, into the existing file
 
 Deterministic and seeded: candidate k of family f is built from `numpy.random.default_rng([SEED, f, k])` alone, so
 the candidates can be made in any order, in parallel (`--seeds`), and resumed from the cache (one JSON line each).
@@ -11,6 +13,10 @@ agent solves it at most MAX_MOCK of the time. Each kept candidate's difficulty i
 on RATE_ROLLOUTS fresh rollouts. `tiered_choice` takes, per box, the solver-verified candidates nearest that box's
 target rate (BOX_TARGETS: falling from box 1 to box 5, their mean near the paper's 11.36 %) and deals the 88, ranked
 by that rate, into the boxes. Every budget is a count, never a time, so the result does not depend on the machine.
+
+The train split (`train_levels`) is made by the same generator on other seeds (TRAIN_SEED): per family the first
+TRAIN_PER_FAMILY kept candidates the solver solves, with no tiering by MOCK rate, so that training never sees a test
+level. `--train` makes only these (half a minute, against the test set's 17.6) and replaces the file's train levels.
 """
 
 from __future__ import annotations
@@ -31,9 +37,11 @@ from icprl_envs_cutrope.levels import HEIGHT, WIDTH, Level, Solution, TaskSet
 from icprl_envs_cutrope.physics import CutRopeWorld
 from icprl_envs_cutrope.play import MAX_STEPS, step_world
 from icprl_envs_cutrope.solver import codec_for, replay, solve
-from icprl_envs_cutrope.tasks import TASK_FILE
+from icprl_envs_cutrope.tasks import TASK_FILE, read_task_set
 
 SEED = 20260
+TRAIN_SEED = SEED + 1  # the train levels' candidates: other seeds than any test level's
+TRAIN_PER_FAMILY = 8  # 40 train levels
 FAMILIES = (1, 2, 3, 4, 5)  # the layouts' mechanics: pins, bubbles, active pins, air cushions, all together
 BOX_SIZES = {1: 18, 2: 18, 3: 18, 4: 17, 5: 17}  # 88 levels, as DeepPHY played
 # The MOCK success rate each box aims at: rising difficulty, weighted mean 11.2 % (the paper's 11.36 %), the steps
@@ -187,9 +195,9 @@ def waits_to_win(level: Level) -> bool:
     return replay(level, [WAIT] * MAX_STEPS).state.status == "eaten"
 
 
-def candidate(family: int, k: int) -> dict | None:
+def candidate(family: int, k: int, seed: int = SEED) -> dict | None:
     """Candidate k of family `family` with its cheap MOCK estimate, or None when it is rejected."""
-    rng = np.random.default_rng([SEED, family, k])
+    rng = np.random.default_rng([seed, family, k])
     data = layout(family, rng)
     data.update(id=f"cand-{family}-{k}", box=family, om_nom={"x": -300, "y": -300})
     try:
@@ -322,6 +330,45 @@ def build(cache: Path, seeds: range | None, max_candidates: int) -> TaskSet | No
     return TaskSet(levels=levels, solutions=solutions_of)
 
 
+# ---- the train split -------------------------------------------------------------------------------------------
+def train_levels(test: list[Level], per_family: int, max_candidates: int) -> tuple[list[Level], list[Solution]]:
+    """The train split: per family the first `per_family` candidates of TRAIN_SEED that the solver solves (its
+    solution replayed), named `train<family>-<nn>` in box `family`; none is laid out like a test level."""
+    test_layouts = {_layout(level) for level in test}
+    levels: list[Level] = []
+    solutions: list[Solution] = []
+    for family in FAMILIES:
+        found = tried = 0
+        while found < per_family and tried < max_candidates:
+            c = candidate(family, tried, seed=TRAIN_SEED)
+            tried += 1
+            if c is None or _layout(Level.model_validate(c["level"])) in test_layouts:
+                continue
+            solution = solution_of(c)
+            if solution is None:
+                continue
+            found += 1
+            levels.append(Level.model_validate({**c["level"], "id": f"train{family}-{found:02d}", "box": family}))
+            solutions.append(Solution(level_id=levels[-1].id, actions=solution))
+        if found < per_family:
+            raise RuntimeError(f"family {family}: {found} train levels in {tried} candidates: raise --max-candidates")
+        print(f"family {family}: {found} train levels from {tried} candidates", flush=True)
+    return levels, solutions
+
+
+def with_train(task_set: TaskSet, per_family: int, max_candidates: int) -> TaskSet:
+    """`task_set` with its train levels and their solutions made afresh; the test levels and theirs untouched."""
+    levels, solutions = train_levels(task_set.levels, per_family, max_candidates)
+    old = {level.id for level in task_set.train_levels}
+    kept = [s for s in task_set.solutions if s.level_id not in old]
+    return TaskSet(levels=task_set.levels, train_levels=levels, solutions=[*kept, *solutions])
+
+
+def _layout(level: Level) -> str:
+    """What a level is, without its name and box."""
+    return level.model_dump_json(exclude={"id", "box"})
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="candidate cache (JSON lines), resumable")
@@ -330,12 +377,19 @@ def main() -> None:
     )
     parser.add_argument("--max-candidates", type=int, default=1600, help="candidates tried per family at most")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / TASK_FILE)
+    parser.add_argument("--train", action="store_true", help="only make the train levels, into the --out file")
+    parser.add_argument("--train-per-family", type=int, default=TRAIN_PER_FAMILY, help="train levels per family")
     args = parser.parse_args()
-    seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None
-    task_set = build(args.cache, seeds, args.max_candidates)
-    if task_set is not None:
-        args.out.write_bytes(gzip.compress(task_set.model_dump_json().encode(), mtime=0))
-        print(f"wrote {args.out}")
+    if args.train:
+        task_set = read_task_set(args.out)
+    else:
+        seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None
+        task_set = build(args.cache, seeds, args.max_candidates)
+        if task_set is None:
+            return
+    task_set = with_train(task_set, args.train_per_family, args.max_candidates)
+    args.out.write_bytes(gzip.compress(task_set.model_dump_json().encode(), mtime=0))
+    print(f"wrote {args.out}: {len(task_set.levels)} test and {len(task_set.train_levels)} train levels")
 
 
 def _point_segment(p: tuple[float, float], spike: dict) -> float:

@@ -19,7 +19,7 @@ from icprl_envs_cutrope.physics import FPS, CutRopeWorld
 from icprl_envs_cutrope.play import MAX_STEPS, WINDOW, scene_view, step_world, window_of
 from icprl_envs_cutrope.prompts import prompt_pieces
 from icprl_envs_cutrope.render import annotate_world, render_world
-from icprl_envs_cutrope.tasks import SPLITS, read_task_set, round_robin
+from icprl_envs_cutrope.tasks import read_task_set, task_index
 
 
 class CutRopeEnv(PhysicsEnv):
@@ -41,22 +41,14 @@ class CutRopeEnv(PhysicsEnv):
     ) -> None:
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
         task_set = read_task_set(task_file)
-        self._levels: dict[str, Level] = {level.id: level for level in task_set.levels}
-        self._order = [level.id for level in round_robin(task_set.levels)]
-        self.solutions = {s.level_id: list(s.actions) for s in task_set.solutions}
+        self._levels: dict[str, Level] = {level.id: level for level in (*task_set.levels, *task_set.train_levels)}
+        self.tasks = task_index(task_set)
         self.world: CutRopeWorld | None = None
         self.codec = CutRopeCodec(self._scene_view)
         self._initial: tuple[str, np.ndarray] | None = None  # (level id, its first frame), drawn once per level
 
     # ---- PhysicsEnv ----------------------------------------------------------------------------------------------
-    def task_ids(self, split: str = "test") -> list[str]:
-        if split not in SPLITS:
-            raise KeyError(f"unknown split {split!r} for cutrope; splits: {', '.join(SPLITS)}")
-        return list(self._order)
-
     def _load(self, task_id: str) -> None:
-        if task_id not in self._levels:
-            raise KeyError(f"unknown cutrope level {task_id!r}")
         self.world = CutRopeWorld(self._levels[task_id])
 
     def _apply(self, action: CutRopeAction) -> StepOutcome:

@@ -100,7 +100,21 @@ class Solution(_Strict):
 
 
 class TaskSet(_Strict):
-    """A task set file: levels in the split's fixed order, plus recorded solutions."""
+    """A task set file: the test split's levels, the train split's (`train_levels`, possibly none), and recorded
+    solutions of either. Ids are unique across both, and every solution names one of them."""
 
     levels: list[Level]
+    train_levels: list[Level] = Field(default_factory=list)
     solutions: list[Solution] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _check(self) -> TaskSet:
+        ids: set[str] = set()
+        for level in (*self.levels, *self.train_levels):
+            if level.id in ids:
+                raise ValueError(f"two levels have the id {level.id!r}")
+            ids.add(level.id)
+        for solution in self.solutions:
+            if solution.level_id not in ids:
+                raise ValueError(f"a solution names the level {solution.level_id!r}, which the file does not hold")
+        return self

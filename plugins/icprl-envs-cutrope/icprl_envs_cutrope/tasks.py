@@ -1,28 +1,47 @@
-"""The task set: the 88 generated levels and their recorded solutions (package data), or a user's own level file."""
+"""The task set: the shipped levels (88 test, generated train) and their recorded solutions, or a user's level file."""
 
 from __future__ import annotations
 
 import gzip
-import json
 from functools import cache
 from importlib import resources
 from pathlib import Path
 
+from pydantic import ValidationError
+
+from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+
 from icprl_envs_cutrope.levels import Level, TaskSet
 
 TASK_FILE = "levels.json.gz"
-SPLITS = ("test",)  # DeepPHY evaluates Cut the Rope zero-shot: its levels are one test split
 
 
 def read_task_set(path: str | Path | None = None) -> TaskSet:
-    """A task set from `path` (a `.json` or `.json.gz` task set, or a single level object), else the shipped one."""
+    """A task set from `path` (a `.json` or `.json.gz` task set, or a single level object), else the shipped one;
+    a file that cannot be read or is not a valid task set is a TaskFileError in one line naming it."""
     if path is None:
         return _shipped()
-    raw = Path(path).read_bytes()
-    data = json.loads(gzip.decompress(raw) if raw[:2] == b"\x1f\x8b" else raw)
-    if isinstance(data, dict) and "levels" in data:
-        return TaskSet.model_validate(data)
-    return TaskSet(levels=[Level.model_validate(data)])
+    data = read_json_file(path)
+    try:
+        if isinstance(data, dict) and "levels" in data:
+            return TaskSet.model_validate(data)
+        return TaskSet(levels=[Level.model_validate(data)])
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise TaskFileError(f"task file {path}: {where + ': ' if where else ''}{first['msg']}") from None
+
+
+def task_index(task_set: TaskSet) -> TaskIndex:
+    """The splits of a task set, each in round-robin box order, with each level's recorded solutions as plays.
+    `test` holds `levels`; `train` holds `train_levels`, where there are any (a user's file may have none)."""
+    splits = {"test": [level.id for level in round_robin(task_set.levels)]}
+    if task_set.train_levels:
+        splits["train"] = [level.id for level in round_robin(task_set.train_levels)]
+    plays: dict[str, list[tuple[str, ...]]] = {}
+    for solution in task_set.solutions:
+        plays.setdefault(solution.level_id, []).append(tuple(solution.actions))
+    return TaskIndex("cutrope", splits, plays)
 
 
 @cache

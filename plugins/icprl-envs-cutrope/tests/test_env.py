@@ -1,5 +1,6 @@
 """CutRopeEnv: gymnasium's checker, DeepPHY's protocol, observations, snapshots and the shipped task set."""
 
+import hashlib
 from pathlib import Path
 
 import gymnasium
@@ -10,11 +11,15 @@ from gymnasium.utils.env_checker import check_env
 import icprl_core
 from icprl_core.models import DecisionRequest
 from icprl_core.prompting import vla_prompt
+from icprl_core.tasks import UnknownSplit, UnknownTask
 from icprl_envs_cutrope import GYM_ID
 from icprl_envs_cutrope.env import CutRopeEnv
+from icprl_envs_cutrope.levels import TaskSet
 from icprl_envs_cutrope.play import WINDOW
+from icprl_envs_cutrope.tasks import read_task_set
 
 DEMO = Path(__file__).parent / "data" / "demo_level.json"
+PUBLISHED_TEST_SHA256 = "e4b7a372bbe3d452d3031ce94233b90766fb7fba2c216dbbffe6bb16712a5dc1"
 
 
 @pytest.fixture
@@ -108,38 +113,62 @@ def test_snapshot_and_restore_are_exact(demo):
     assert other.world.candy_position() == demo.world.candy_position()
 
 
-def test_shipped_task_set_has_88_levels_in_round_robin_box_order():
+def test_shipped_test_split_has_88_levels_in_round_robin_box_order():
     env = CutRopeEnv()
     ids = env.task_ids("test")
     assert len(ids) == len(set(ids)) == 88
     assert [i.split("-")[0] for i in ids[:5]] == ["box1", "box2", "box3", "box4", "box5"]
     assert ids[0] == "box1-01" and "box2-07" in ids
-    with pytest.raises(KeyError):
-        env.task_ids("train")
-    with pytest.raises(KeyError):
+    assert env.tasks.splits == ("test", "train")
+    with pytest.raises(UnknownSplit, match="cutrope has no split 'validation'; its splits: test, train"):
+        env.task_ids("validation")
+    with pytest.raises(UnknownTask, match="cutrope has no task 'box9-99'"):
         env.reset(options={"task_id": "box9-99"})
 
 
-def test_every_recorded_solution_solves_its_level():
+def test_the_test_split_is_the_published_one():
+    """The 88 levels and their solutions, byte for byte as published (the JSON of the file before the train split
+    came, sha256 e4b7a372...): figures measured on them stay comparable."""
+    shipped = read_task_set()
+    test_ids = {level.id for level in shipped.levels}
+    published = TaskSet(levels=shipped.levels, solutions=[s for s in shipped.solutions if s.level_id in test_ids])
+    digest = hashlib.sha256(published.model_dump_json(exclude={"train_levels"}).encode()).hexdigest()
+    assert digest == PUBLISHED_TEST_SHA256
+
+
+def test_the_train_split_is_generated_apart_from_the_test_levels():
+    env = CutRopeEnv()
+    shipped = read_task_set()
+    train = env.task_ids("train")
+    assert len(train) == len(set(train)) >= 24
+    assert not set(train) & set(env.task_ids("test"))
+    assert train[:5] == ["train1-01", "train2-01", "train3-01", "train4-01", "train5-01"]  # families round robin
+    layouts = {level.model_dump_json(exclude={"id", "box"}) for level in shipped.levels}
+    assert not layouts & {level.model_dump_json(exclude={"id", "box"}) for level in shipped.train_levels}
+
+
+def test_every_level_of_both_splits_has_a_recorded_play_that_solves_it():
     env = CutRopeEnv(record_keyframes=False)
-    assert set(env.solutions) == set(env.task_ids())
-    for task_id, actions in env.solutions.items():
+    for task_id in env.task_ids("test") + env.task_ids("train"):
+        plays = env.solutions(task_id)
+        assert len(plays) == 1, task_id
         env.reset(options={"task_id": task_id})
         solved = False
-        for text in actions:
+        for text in plays[0]:
+            assert env.codec.format(env.codec.parse(text)) == text
             _, reward, terminated, truncated, info = env.step(text)
             assert info["valid"], (task_id, text, info["error"])
             solved = info["solved"]
             if terminated or truncated:
                 break
-        assert solved, task_id
-        assert reward == 1.0
+        assert solved and reward == 1.0, task_id
 
 
 def test_waiting_alone_solves_none_of_the_first_levels():
-    """All 88 are checked by benchmarks/cutrope_levels.py; here the first two of each box, the longest wait there is."""
+    """All 88 are checked by benchmarks/cutrope_levels.py; here the first two of each box and of each train family,
+    the longest wait there is."""
     env = CutRopeEnv(record_keyframes=False)
-    for task_id in env.task_ids()[:10]:
+    for task_id in env.task_ids("test")[:10] + env.task_ids("train")[:10]:
         env.reset(options={"task_id": task_id})
         for _ in range(10):
             _, reward, terminated, _, _ = env.step("[sleep(seconds=5)]")

@@ -6,6 +6,7 @@ import json
 import pytest
 from pydantic import ValidationError
 
+from icprl_core.tasks import TaskFileError, UnknownSplit
 from icprl_envs_cutrope.env import CutRopeEnv
 from icprl_envs_cutrope.levels import Level
 from icprl_envs_cutrope.tasks import read_task_set, round_robin
@@ -48,6 +49,42 @@ def test_a_level_file_and_a_gzipped_task_set_load(tmp_path):
     many.write_bytes(gzip.compress(json.dumps({"levels": levels}).encode()))
     assert read_task_set(many).levels[3].id == "b2-2"
     assert CutRopeEnv(task_file=many).task_ids() == ["b1-1", "b2-1", "b1-2", "b2-2"]
+    with pytest.raises(UnknownSplit, match="its splits: test$"):
+        env.task_ids("train")  # a file without train levels has no train split
+
+
+def test_a_task_set_file_with_train_levels_and_solutions(tmp_path):
+    path = tmp_path / "set.json"
+    path.write_text(json.dumps({
+        "levels": [BASE], "train_levels": [{**BASE, "id": "t-1"}],
+        "solutions": [{"level_id": "t-1", "actions": ["[cut_pin(id=1)]"]}],
+    }))
+    env = CutRopeEnv(task_file=path)
+    assert (env.task_ids("test"), env.task_ids("train")) == (["x-1"], ["t-1"])
+    assert env.solutions("t-1") == [("[cut_pin(id=1)]",)] and env.solutions("x-1") == []
+
+
+@pytest.mark.parametrize(
+    "content, message",
+    [
+        (None, "does not exist"),
+        ("{not json", "not valid JSON"),
+        ("[" * 200_000 + "]" * 200_000, "nested too deeply"),
+        (json.dumps({**BASE, "pins": [{"x": 160, "y": 100, "length": 50}]}), "shorter than its span"),
+        (json.dumps({"levels": [{**BASE, "candy": {"x": 1e6, "y": 200}}]}), "levels.0.candy.x: Input should be"),
+        (json.dumps({"levels": [BASE, BASE]}), "two levels have the id 'x-1'"),
+        (json.dumps({"levels": [BASE], "train_levels": [BASE]}), "two levels have the id 'x-1'"),
+        (json.dumps({"levels": [BASE], "solutions": [{"level_id": "y", "actions": []}]}), "names the level 'y'"),
+        (json.dumps([1, 2]), "valid dictionary"),
+    ],
+)
+def test_a_bad_task_file_is_one_line_naming_the_file(tmp_path, content, message):
+    path = tmp_path / "levels.json"
+    if content is not None:
+        path.write_text(content)
+    with pytest.raises(TaskFileError) as error:
+        CutRopeEnv(task_file=path)
+    assert str(path) in str(error.value) and message in str(error.value) and "\n" not in str(error.value)
 
 
 def test_round_robin_interleaves_uneven_boxes():

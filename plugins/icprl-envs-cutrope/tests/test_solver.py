@@ -6,6 +6,7 @@ from icprl_envs_cutrope import build_tasks
 from icprl_envs_cutrope.codec import CutRopeAction
 from icprl_envs_cutrope.levels import Level
 from icprl_envs_cutrope.solver import replay, solve
+from icprl_envs_cutrope.tasks import read_task_set
 
 SWING = Level.model_validate(  # the candy swings from the right; Om Nom waits below on the left
     {"id": "swing", "candy": {"x": 270, "y": 120}, "om_nom": {"x": 60, "y": 400}, "pins": [{"x": 160, "y": 60}]}
@@ -57,3 +58,16 @@ def test_tiered_choice_deals_levels_into_boxes_of_rising_difficulty():
         assert order == sorted(order)  # easiest first inside a box too
         if b > 1:
             assert min(c["rate"] for c in boxes[b - 1]) >= max(c["rate"] for c in cs)
+
+
+def test_train_levels_are_remade_as_shipped_on_other_seeds_than_the_test_levels():
+    shipped = read_task_set()
+    levels, solutions = build_tasks.train_levels(shipped.levels, per_family=1, max_candidates=100)
+    assert [level.id for level in levels] == [f"train{f}-01" for f in build_tasks.FAMILIES]
+    by_id = {level.id: level for level in shipped.train_levels}
+    assert all(level == by_id[level.id] for level in levels)
+    recorded = {s.level_id: s for s in shipped.solutions}
+    assert all(solution == recorded[solution.level_id] for solution in solutions)
+    assert build_tasks.TRAIN_SEED != build_tasks.SEED
+    with pytest.raises(RuntimeError, match="family 1: 0 train levels in 0 candidates"):
+        build_tasks.train_levels(shipped.levels, per_family=1, max_candidates=0)
