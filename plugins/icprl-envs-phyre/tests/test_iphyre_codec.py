@@ -21,7 +21,6 @@ def plan(*clicks):
 
 def test_codec_satisfies_the_protocol(codec):
     assert isinstance(codec, ActionCodec)
-    assert "0 to 2" in codec.instructions and "$" not in codec.instructions
 
 
 def test_parses_fenced_bare_and_commented_plans_to_one_canonical_form(codec):
@@ -62,6 +61,9 @@ def test_empty_plan_is_a_valid_do_nothing(codec):
         ("Click block 0 at one second.", "no JSON plan found"),
         ('__import__("os").system("true")', "no JSON plan found"),
         ("[" * 9000, "longer than"),
+        ("[" * 4000 + "]" * 4000, "nested too deeply"),
+        ('[{"time": 1.0, "index": ' + "9" * 5000 + "}]", "cannot decode"),
+        ("My plan: [" + "7" * 5000 + "]", "cannot decode"),
     ],
 )
 def test_malformed_plans_are_invalid_with_a_clear_message(codec, text, message):

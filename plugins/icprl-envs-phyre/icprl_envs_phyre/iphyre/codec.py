@@ -90,15 +90,22 @@ class IPhyreCodec:
         return self.plan(clicks)
 
     def _load_json(self, body: str):
-        try:
-            return json.loads(body, parse_constant=_reject_constant)
-        except json.JSONDecodeError:
-            start, end = body.find("["), body.rfind("]")
-            if 0 <= start < end:
-                try:
-                    return json.loads(body[start : end + 1], parse_constant=_reject_constant)
-                except json.JSONDecodeError:
-                    pass
+        """The decoded plan: the whole body, else its outermost [...]. Model output may hold anything `json.loads`
+        refuses, including an integer too long to convert and nesting too deep to decode: each is an InvalidAction."""
+        candidates = [body]
+        start, end = body.find("["), body.rfind("]")
+        if 0 <= start < end:
+            candidates.append(body[start : end + 1])
+        for text in candidates:
+            try:
+                return json.loads(text, parse_constant=_reject_constant)
+            except InvalidAction:
+                raise
+            except RecursionError:
+                raise InvalidAction("the plan is nested too deeply to be a list of events") from None
+            except ValueError as exc:
+                if not isinstance(exc, json.JSONDecodeError):
+                    raise InvalidAction(f"the plan holds a value JSON cannot decode: {str(exc)[:80]}") from None
         raise InvalidAction('no JSON plan found; answer with a list like [{"time": 1.5, "index": 0}]')
 
     def _click(self, k: int, item) -> Click:
