@@ -6,11 +6,12 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
+from icprl_core.testing import reference_path
 from icprl_envs_phyre.iphyre.game import Click, GameParams
 from icprl_envs_phyre.iphyre.physics import DYNAMIC_BLOCK_MOMENT, World, click_frames, run_plan
 
-REFERENCE = Path("/work/shared/reference/iphyre/games_and_solutions_dev.json")
-needs_reference = pytest.mark.skipif(not REFERENCE.exists(), reason="reference data not present")
+FIXTURE = Path(__file__).parent / "data" / "iphyre" / "reference_games.json"  # 7 official games, see its README
+REFERENCE = reference_path("iphyre", "games_and_solutions_dev.json")  # all 40, where this machine has them
 SUPPORT = {
     "block": [[[200.0, 400.0], [300.0, 400.0]], [[200.0, 500.0], [300.0, 500.0]]],
     "ball": [[250.0, 340.0, 20.0]],
@@ -19,12 +20,13 @@ SUPPORT = {
 }
 
 
-@pytest.fixture(scope="module")
-def reference():
-    return json.loads(REFERENCE.read_text())
+@pytest.fixture(scope="module", params=["fixture", "whole file"])
+def reference(request):
+    if request.param == "whole file" and REFERENCE is None:
+        pytest.skip("the whole reference file is not on this machine")
+    return json.loads((FIXTURE if request.param == "fixture" else REFERENCE).read_text())
 
 
-@needs_reference
 @pytest.mark.parametrize("fps", ["10", "60"])
 def test_first_plans_of_every_game_match_the_original(reference, fps):
     for game in reference["games"]:

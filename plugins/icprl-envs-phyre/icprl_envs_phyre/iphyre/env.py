@@ -3,6 +3,8 @@ whole timed plan: the world then runs for up to 15 s (DeepPHY's protocol, 10 att
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
@@ -10,13 +12,28 @@ from icprl_core.models import Action, BenchmarkProtocol
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec, IPhyrePlan
 from icprl_envs_phyre.iphyre.game import Game
 from icprl_envs_phyre.iphyre.physics import MAX_TIME, SCREEN, Pose, Rollout, initial_pose, run_plan
-from icprl_envs_phyre.iphyre.prompts import fill, prompt_pieces
+from icprl_envs_phyre.iphyre.prompts import prompt_pieces
 from icprl_envs_phyre.iphyre.render import render_annotated, render_scene
-from icprl_envs_phyre.iphyre.tasks import TaskSet, load_iphyre_package, load_own, load_task_file
+from icprl_envs_phyre.iphyre.tasks import ENV_NAME, GameSet, load_iphyre_package, load_own, load_task_file, task_index
 
 DEFAULT_FPS = 10  # DeepPHY's IPHYRE(game, fps=10); 60 is the original's default
 MAX_FPS = 240
 TASK_SETS = {"own": load_own, "iphyre": load_iphyre_package}
+
+
+@cache
+def game_protocol(action_format: str) -> BenchmarkProtocol:
+    """DeepPHY's protocol (10 attempts of one timed plan each) with prompts whose action format is a game's codec
+    instructions, which name its gray blocks: one per block count, shared by the games that have it."""
+    return BenchmarkProtocol(
+        name=ENV_NAME,
+        horizon="sequence",
+        max_attempts=10,
+        max_steps_per_attempt=1,
+        resets_between_attempts=True,
+        default_strategy="perturbation",
+        prompts=prompt_pieces(MAX_TIME, action_format),
+    )
 
 
 class IPhyreEnv(PhysicsEnv):
@@ -28,15 +45,6 @@ class IPhyreEnv(PhysicsEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": DEFAULT_FPS}
-    protocol = BenchmarkProtocol(
-        name="iphyre",
-        horizon="sequence",
-        max_attempts=10,
-        max_steps_per_attempt=1,
-        resets_between_attempts=True,
-        default_strategy="perturbation",
-        prompts=prompt_pieces(MAX_TIME, fill("action_format", max_time=f"{MAX_TIME:g}")),
-    )
     image_shape = (600, 600)
     default_split = "test"
 
@@ -53,28 +61,28 @@ class IPhyreEnv(PhysicsEnv):
         if isinstance(fps, bool) or not isinstance(fps, int) or not 1 <= fps <= MAX_FPS:
             raise ValueError(f"fps must be an integer from 1 to {MAX_FPS}, not {fps!r}")
         if task_file is not None:
-            self.tasks: TaskSet = load_task_file(task_file)
+            self.games: GameSet = load_task_file(task_file)
         elif task_set in TASK_SETS:
-            self.tasks = TASK_SETS[task_set]()
+            self.games = TASK_SETS[task_set]()
         else:
             raise ValueError(f"task_set must be one of {sorted(TASK_SETS)} (or give task_file), not {task_set!r}")
         self.fps = fps
         self.metadata = {**self.metadata, "render_fps": fps}
-        first = self.tasks.games[0]
-        self._set_game(first)
+        self.tasks = task_index(self.games, fps)
+        self._set_game(self.games.games[0])
 
     def _set_game(self, game: Game) -> None:
+        """Make `game` current: its world in the initial state, its codec, and its protocol, whose prompts name its
+        gray blocks (the runner reads `protocol` after each reset)."""
         self.game = game
         self.codec = IPhyreCodec(len(game.params.eliminable_blocks))
+        self.protocol = game_protocol(self.codec.instructions)
         self._pose: Pose = initial_pose(game.params)
         self._caption = "t = 0.0 s"
 
     # ---- PhysicsEnv ---------------------------------------------------------------------------------------------
-    def task_ids(self, split: str = "test") -> list[str]:
-        return self.tasks.split(split)
-
     def _load(self, task_id: str) -> None:
-        self._set_game(self.tasks.game(task_id))
+        self._set_game(self.games.game(task_id))
 
     def _apply(self, action: Action) -> StepOutcome:
         action = self.codec.parse(self.codec.format(action))  # an Action given directly is checked like text
@@ -146,10 +154,3 @@ class IPhyreEnv(PhysicsEnv):
             x, y = self._pose.positions[nb + k]
             lines.append(f"Red ball {k}: centre ({x:.0f}, {y:.0f}), radius {r:.0f}.")
         return "\n".join(lines)
-
-    def solutions(self, task_id: str) -> list[str]:
-        """The recorded solving plans of a game at this frame rate, as action texts (empty when none are known)."""
-        game = self.tasks.game(task_id)
-        codec = IPhyreCodec(len(game.params.eliminable_blocks))
-        return [codec.format(IPhyreCodec.plan(p)) for p in game.solutions.get(str(self.fps), ())]
-

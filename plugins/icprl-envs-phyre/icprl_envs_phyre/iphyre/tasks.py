@@ -1,33 +1,39 @@
 """Task sets: the project's own 40 games (package data), a game file in the reference schema, or the official games
-of the `iphyre` package when it is installed. Each set has named splits in a fixed order that interleaves the groups."""
+of the `iphyre` package when it is installed. Each set has named splits in a fixed order that interleaves the groups;
+`task_index` makes it the env's `TaskIndex`, with the recorded solving plans at the env's frame rate as plays.
+
+Game files are untrusted input: read with `icprl_core.tasks.read_json_file`, validated with pydantic, and any error is
+one `TaskFileError` line naming the file."""
 
 from __future__ import annotations
 
-import gzip
-import json
+from functools import cache, cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
+from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+from icprl_envs_phyre.iphyre.codec import IPhyreCodec
 from icprl_envs_phyre.iphyre.game import Click, Game, GameParams
 
+ENV_NAME = "iphyre"
 OWN_GAMES = "games.json.gz"  # in this package's `data/`, written by `python -m icprl_envs_phyre.iphyre.build_tasks`
 GROUPS = ("basic", "noisy", "compositional", "multi_ball")  # I-PHYRE's four groups of ten, in its order
 
 
-class TaskSet(BaseModel):
-    """Games by name, and splits naming them. A file without splits puts every game in `test` (and `all`)."""
+class GameSet(BaseModel):
+    """Games by name, and the splits a file names. A file without splits puts every game in `test`; `all` is every
+    game."""
 
     model_config = ConfigDict(frozen=True, extra="ignore")
 
-    name: str = "games"
     games: tuple[Game, ...] = Field(min_length=1)
     splits: dict[str, tuple[str, ...]] = Field(default_factory=dict)
 
     @model_validator(mode="after")
-    def _splits_name_games(self) -> TaskSet:
+    def _splits_name_games(self) -> GameSet:
         names = [g.name for g in self.games]
         if len(set(names)) != len(names):
             raise ValueError("game names must be unique in a task set")
@@ -37,24 +43,20 @@ class TaskSet(BaseModel):
                 raise ValueError(f"split {split!r} names unknown games: {sorted(unknown)}")
         return self
 
-    def game(self, name: str) -> Game:
-        for game in self.games:
-            if game.name == name:
-                return game
-        raise KeyError(f"no game {name!r} in task set {self.name!r}")
+    @cached_property
+    def _by_name(self) -> dict[str, Game]:
+        return {g.name: g for g in self.games}
 
-    def split(self, split: str) -> list[str]:
-        """The games of a split in its fixed order: round-robin over the groups, so the first N cover them evenly."""
-        if split == "all":
-            members = [g.name for g in self.games]
-        elif split in self.splits:
-            members = list(self.splits[split])
-        elif not self.splits and split == "test":
-            members = [g.name for g in self.games]
-        else:
-            known = sorted({"all", *self.splits} | ({"test"} if not self.splits else set()))
-            raise KeyError(f"task set {self.name!r} has no split {split!r}; it has {known}")
-        return interleave_groups([self.game(n) for n in members])
+    def game(self, name: str) -> Game:
+        return self._by_name[name]
+
+    def split_ids(self) -> dict[str, list[str]]:
+        """Every split's games in its fixed order (round-robin over the groups, so the first N cover them evenly):
+        the file's splits (or `test` when it names none), then `all`."""
+        everything = [g.name for g in self.games]
+        named = dict(self.splits) if self.splits else {"test": everything}
+        named["all"] = everything
+        return {split: interleave_groups([self.game(n) for n in members]) for split, members in named.items()}
 
 
 def interleave_groups(games: list[Game]) -> list[str]:
@@ -70,48 +72,89 @@ def interleave_groups(games: list[Game]) -> list[str]:
     return names
 
 
-def _reference_game(entry: dict[str, Any]) -> Game:
-    """A game of the reference schema (`iphyre-reference-v1`): its solving plans per fps become `solutions`."""
-    runs = entry.get("runs", {})
-    solutions = {
-        fps: tuple(tuple(Click.model_validate(a) for a in seq["actions"]) for seq in run.get("solving", []))
-        for fps, run in runs.items()
-    }
-    return Game(name=entry["name"], group=entry.get("group", "basic"), concept=entry["name"], params=entry["params"],
-                solutions=solutions)
+def task_index(games: GameSet, fps: int) -> TaskIndex:
+    """The env's task set: the splits, and each game's recorded solving plans at `fps` as one-text plays."""
+    plays = {}
+    for game in games.games:
+        codec = IPhyreCodec(len(game.params.eliminable_blocks))
+        plays[game.name] = [(codec.format(IPhyreCodec.plan(p)),) for p in game.solutions.get(str(fps), ())]
+    return TaskIndex(ENV_NAME, games.split_ids(), plays)
 
 
-def parse_task_file(data: Any, name: str) -> TaskSet:
+class _ReferencePlan(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+    actions: tuple[Click, ...]
+
+
+class _ReferenceRun(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+    solving: tuple[_ReferencePlan, ...] = ()
+
+
+class _ReferenceGame(BaseModel):
+    """A game of the reference schema (`iphyre-reference-v1`); its solving plans per fps become `solutions`."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    name: str
+    group: str = "basic"
+    params: GameParams
+    runs: dict[str, _ReferenceRun] = Field(default_factory=dict)
+
+    def game(self) -> Game:
+        solutions = {fps: tuple(plan.actions for plan in run.solving) for fps, run in self.runs.items()}
+        return Game(name=self.name, group=self.group, concept=self.name, params=self.params, solutions=solutions)
+
+
+class _ReferenceFile(BaseModel):
+    model_config = ConfigDict(extra="ignore")
+
+    games: tuple[_ReferenceGame, ...]
+
+
+_PARAS = TypeAdapter(dict[str, GameParams])
+
+
+def parse_task_file(data: Any) -> GameSet:
     """A task set from decoded JSON: the reference schema, this package's own schema, or a `PARAS`-like mapping of
     game name to params."""
-    if isinstance(data, dict) and data.get("schema", "").startswith("iphyre-reference"):
-        if not isinstance(data.get("games"), list):
-            raise ValueError("a reference file needs a list of games")
-        return TaskSet(name=name, games=tuple(_reference_game(g) for g in data["games"]))
+    if isinstance(data, dict) and str(data.get("schema", "")).startswith("iphyre-reference"):
+        return GameSet(games=tuple(g.game() for g in _ReferenceFile.model_validate(data).games))
     if isinstance(data, dict) and "games" in data:
-        return TaskSet.model_validate({"name": name, **data})
+        return GameSet.model_validate(data)
     if isinstance(data, dict) and data:
-        games = [Game(name=k, concept=k, params=GameParams.model_validate(v)) for k, v in data.items()]
-        return TaskSet(name=name, games=tuple(games))
+        return GameSet(games=tuple(Game(name=k, concept=k, params=v) for k, v in _PARAS.validate_python(data).items()))
     raise ValueError("not an I-PHYRE task file: expected the reference schema, {'games': [...]} or {name: params}")
 
 
-def load_task_file(path: str | Path) -> TaskSet:
-    """A task set from a JSON file (gzip if it ends in .gz)."""
-    path = Path(path)
-    opener = gzip.open if path.suffix == ".gz" else open
-    with opener(path, "rt", encoding="utf-8") as f:
-        data = json.load(f)
-    return parse_task_file(data, path.stem)
+def load_task_file(path: str | Path) -> GameSet:
+    """A task set from a JSON file (plain or gzip), or TaskFileError in one line naming the file."""
+    data = read_json_file(path)
+    try:
+        return parse_task_file(data)
+    except ValueError as exc:
+        raise TaskFileError(f"task file {path}: {_one_line(exc)}") from None
 
 
-def load_own() -> TaskSet:
-    """The project's own 40 games with their recorded solutions and train/test split."""
-    with resources.files(__package__).joinpath("data", OWN_GAMES).open("rb") as raw, gzip.open(raw, "rt") as f:
-        return parse_task_file(json.load(f), "own")
+def _one_line(exc: ValueError) -> str:
+    if isinstance(exc, ValidationError):
+        first = exc.errors()[0]
+        where = ".".join(map(str, first["loc"])) or "the file"
+        more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+        return f"{where}: {first['msg']}{more}"
+    return str(exc).splitlines()[0]
 
 
-def load_iphyre_package() -> TaskSet:
+@cache
+def load_own() -> GameSet:
+    """The project's own 40 games with their recorded solutions and train/test split (read once per process)."""
+    with resources.as_file(resources.files(__package__).joinpath("data", OWN_GAMES)) as path:
+        return load_task_file(path)
+
+
+def load_iphyre_package() -> GameSet:
     """The official 40 games from the installed `iphyre` package (its GAMES order, groups in blocks of ten)."""
     try:
         from iphyre.games import GAMES, PARAS  # an optional dependency, read as data only
@@ -121,4 +164,4 @@ def load_iphyre_package() -> TaskSet:
         Game(name=n, group=GROUPS[min(k // 10, len(GROUPS) - 1)], concept=n, params=GameParams.model_validate(PARAS[n]))
         for k, n in enumerate(GAMES)
     ]
-    return TaskSet(name="iphyre", games=tuple(games))
+    return GameSet(games=tuple(games))
