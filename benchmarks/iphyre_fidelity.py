@@ -16,17 +16,19 @@ from collections import defaultdict
 
 import pymunk
 
+from icprl_core.testing import reference_path
 from icprl_envs_phyre.iphyre.game import Click, GameParams
 from icprl_envs_phyre.iphyre.physics import run_plan
-
-DEFAULT_REFERENCE = "/work/shared/reference/iphyre/games_and_solutions_dev.json"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", default=DEFAULT_REFERENCE)
+    parser.add_argument("--reference", help="default: the one reference_path finds")
     args = parser.parse_args()
-    with open(args.reference) as f:
+    reference_file = args.reference or reference_path("iphyre", "games_and_solutions_dev.json")
+    if reference_file is None:
+        parser.error("no reference data on this machine: give --reference PATH")
+    with open(reference_file) as f:
         reference = json.load(f)
     # per key: plans, outcome agrees, solved by the original, solved on the original's step, click frames equal
     totals: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0, 0, 0])

@@ -5,7 +5,7 @@ every step. Baseline: the original simulator (pip `iphyre` 0.2.3, which needs py
 environment, `--original-python`), both its batch `IPHYRE.simulate` call and the per-step `env.step` loop that
 DeepPHY uses; the rounds alternate ours / original so that both see the same machine load.
 
-    python benchmarks/iphyre_speed.py [--rounds 3] [--original-python /tmp/iphyre-venv/bin/python]
+    python benchmarks/iphyre_speed.py [--rounds 3] [--original-python VENV/bin/python]
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ import subprocess
 import time
 from pathlib import Path
 
+from icprl_core.testing import reference_path
 from icprl_envs_phyre.iphyre.physics import MAX_TIME, run_plan
 from icprl_envs_phyre.iphyre.tasks import load_task_file
 
-DEFAULT_REFERENCE = "/work/shared/reference/iphyre/games_and_solutions_dev.json"
 ORIGINAL_SCRIPT = Path(__file__).with_name("iphyre_speed_original.py")
 FPS = 60
 
@@ -42,11 +42,14 @@ def original(python: str, mode: str) -> tuple[float, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", default=DEFAULT_REFERENCE)
+    parser.add_argument("--reference", help="default: the one reference_path finds")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--original-python", help="python of a virtualenv with iphyre==0.2.3 and pymunk 6")
     args = parser.parse_args()
-    games = load_task_file(args.reference).games
+    reference_file = args.reference or reference_path("iphyre", "games_and_solutions_dev.json")
+    if reference_file is None:
+        parser.error("no reference data on this machine: give --reference PATH")
+    games = load_task_file(reference_file).games
     results: dict[str, list[tuple[float, float]]] = {"ours": [], "original simulate": [], "original env.step loop": []}
     for _ in range(args.rounds):
         results["ours"].append(ours(games))

@@ -1,7 +1,7 @@
 """The original simulator's half of `iphyre_speed.py`. Runs in a virtualenv with iphyre==0.2.3 and pymunk 6 (it
 imports nothing of ICPRL); prints one JSON line with the simulated seconds per wall second and per CPU second.
 
-    /tmp/iphyre-venv/bin/python benchmarks/iphyre_speed_original.py simulate|step FPS
+    VENV/bin/python benchmarks/iphyre_speed_original.py simulate|step FPS
 """
 
 import json
