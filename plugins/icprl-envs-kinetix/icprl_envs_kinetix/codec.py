@@ -122,13 +122,13 @@ class KinetixCodec:
         text = text.strip()
         try:
             return json.loads(text)
-        except (json.JSONDecodeError, RecursionError):
+        except (ValueError, RecursionError):  # ValueError: JSONDecodeError, or an integer past Python's digit limit
             pass
         spans = _JSON_SPAN.findall(text)
         for span in reversed(spans):  # the answer is usually the last JSON value in a reasoned reply
             try:
                 return json.loads(span)
-            except json.JSONDecodeError:
+            except ValueError:
                 continue
         raise InvalidAction(f"no JSON list found; {self.instructions}")
 
