@@ -3,37 +3,43 @@ environment steps (256 in all), ending at the first green–blue (success) or gr
 
 from __future__ import annotations
 
+from functools import cache
 from pathlib import Path
+
 import numpy as np
 
 from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
 from icprl_core.models import BenchmarkProtocol
 
 from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec, codec_for_level
-from icprl_envs_kinetix.level import Level
-from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NAN, EVENT_NONE, EVENT_RED, MOTOR_VALUES, KinetixWorld
+from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NAN, EVENT_NONE, EVENT_RED, KinetixWorld
+from icprl_envs_kinetix.play import MAX_DECISIONS, REPEAT, run_window
 from icprl_envs_kinetix.prompts import fill, prompt_pieces
 from icprl_envs_kinetix.render import SceneRenderer
-from icprl_envs_kinetix.tasks import OfficialLevels, OwnLevels, official_level_dir
+from icprl_envs_kinetix.tasks import ENV_NAME, OfficialLevels, OwnLevels, official_level_dir
 
-MAX_DECISIONS = 16  # DeepPHY: (max_timesteps + 1) // repeat_actions
-REPEAT = 16  # DeepPHY's repeat_actions
 IMAGE_SIZE = 320
 OUTCOMES = {EVENT_GOAL: "success", EVENT_RED: "fail_red", EVENT_NAN: "nan_terminated", EVENT_NONE: "running"}
+
+
+@cache
+def protocol_for(action_format: str) -> BenchmarkProtocol:
+    """DeepPHY's protocol, its prompts telling a level's action format (the level codec's instructions)."""
+    return BenchmarkProtocol(
+        name=ENV_NAME,
+        horizon="multi_step",
+        max_attempts=1,
+        max_steps_per_attempt=MAX_DECISIONS,
+        default_strategy="lcb",
+        prompts=prompt_pieces(MAX_DECISIONS, REPEAT, action_format),
+    )
 
 
 class KinetixEnv(PhysicsEnv):
     """Kinetix-style rigid-body control. Options: `task_set` ("own", the default, or "official"), `level_dir` (a
     folder of official-format levels in s/, m/, l/; implies "official"), `task_file` (another own-format set)."""
 
-    protocol = BenchmarkProtocol(
-        name="kinetix",
-        horizon="multi_step",
-        max_attempts=1,
-        max_steps_per_attempt=MAX_DECISIONS,
-        default_strategy="lcb",
-        prompts=prompt_pieces(MAX_DECISIONS, REPEAT),
-    )
+    protocol = protocol_for(KinetixCodec().instructions)
     image_shape = (IMAGE_SIZE, IMAGE_SIZE)
     default_split = "test"
 
@@ -47,6 +53,8 @@ class KinetixEnv(PhysicsEnv):
     ) -> None:
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
         if level_dir is not None or task_set == "official":
+            if task_file is not None:
+                raise ValueError("task_file is a set in the project's own format, not one of official levels")
             found = level_dir or official_level_dir()
             if found is None:
                 raise FileNotFoundError(
@@ -58,16 +66,11 @@ class KinetixEnv(PhysicsEnv):
             self.levels = OwnLevels(task_file)
         else:
             raise ValueError(f"task_set must be 'own' or 'official', not {task_set!r}")
+        self.tasks = self.levels.index
         self.codec = KinetixCodec()
         self.world: KinetixWorld | None = None
         self.renderer: SceneRenderer | None = None
         self.env_step = 0
-
-    def task_ids(self, split: str = "test") -> list[str]:
-        return self.levels.task_ids(split)
-
-    def level(self, task_id: str) -> Level:
-        return self.levels.level(task_id)
 
     # ---- PhysicsEnv ---------------------------------------------------------------------------------------------
     def _load(self, task_id: str) -> None:
@@ -75,32 +78,28 @@ class KinetixEnv(PhysicsEnv):
         self.world = KinetixWorld(level)
         self.renderer = SceneRenderer(self.world, self.image_shape)
         self.codec = codec_for_level(level)
+        self.protocol = protocol_for(self.codec.instructions)
         self.env_step = 0
 
     def _apply(self, action: KinetixAction) -> StepOutcome:
         action = self.codec.canonical(action)
-        motors = tuple(MOTOR_VALUES[v] for v in action.motors)
-        thrusters = tuple(float(v != 0) for v in action.thrusters)
-        return self._run(motors, thrusters, f"Set {self._describe(action)}.")
+        return self._run(action, f"Set {self._describe(action)}.")
 
     def _idle(self) -> StepOutcome:
-        return self._run((0.0,) * 4, (0.0,) * 2, "Invalid action: every motor and thruster stayed off.")
+        return self._run(None, "Invalid action: every motor and thruster stayed off.")
 
-    def _run(self, motors: tuple[float, ...], thrusters: tuple[float, ...], first_event: str) -> StepOutcome:
-        """Hold the controls for one decision window, stopping at the first contact event."""
+    def _run(self, action: KinetixAction | None, first_event: str) -> StepOutcome:
+        """One decision window (`play.run_window`), with the poses the keyframes need and the events it ended on."""
         world = self.world
-        wanted = set(keyframe_indices(REPEAT)) if self.record_keyframes else set()
+        wanted = set(keyframe_indices(REPEAT))
         poses: dict[int, list] = {}
-        event = EVENT_NONE
-        done_at = REPEAT
-        for k in range(REPEAT):
-            event = world.step(motors, thrusters)
-            self.env_step += 1
+
+        def keep(k: int, event: int) -> None:
             if k in wanted or event != EVENT_NONE:
                 poses[k] = world.poses()
-            if event != EVENT_NONE:
-                done_at = k + 1
-                break
+
+        event, done_at = run_window(world, action, keep if self.record_keyframes else None)
+        self.env_step += done_at
         events = [first_event]
         if event == EVENT_GOAL:
             events.append(f"A green shape touched a blue one at environment step {self.env_step}: solved.")

@@ -3,13 +3,11 @@
 Level files are untrusted data: they are parsed into these models, never evaluated. Kinetix writes vectors as
 `{"0": x, "1": y}` objects and vertex lists as `{"0": {...}, "1": {...}}`; both forms and plain lists are accepted.
 Only the fields the simulation needs are kept; the rest of a Kinetix file (manifold caches, render flags) is ignored.
-The project's own levels are written in the same format, so one loader serves both.
+The project's own levels are written in the same format, so one model serves both (files are read in `tasks.py`).
 """
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -203,8 +201,3 @@ class Level(_Model):
         """DeepPHY's MOCK counts: every `motor_on` joint in the file, and every active thruster."""
         return sum(1 for j in self.env_state.joint if j.motor_on), len(self.active_thrusters())
 
-
-def load_level(path: str | Path) -> Level:
-    """Parse and validate one level file."""
-    with open(path, encoding="utf-8") as handle:
-        return Level.model_validate(json.load(handle))

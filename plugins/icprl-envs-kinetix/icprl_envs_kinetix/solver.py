@@ -11,10 +11,8 @@ import numpy as np
 
 from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec
 from icprl_envs_kinetix.level import Level
-from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NONE, MOTOR_VALUES, KinetixWorld
-
-DECISIONS = 16
-REPEAT = 16
+from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NONE, KinetixWorld
+from icprl_envs_kinetix.play import MAX_DECISIONS, REPEAT, run_window
 
 
 @dataclass(frozen=True)
@@ -25,36 +23,21 @@ class Rollout:
     env_step: int
 
 
-def controls(action: KinetixAction) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    return tuple(MOTOR_VALUES[v] for v in action.motors), tuple(float(v != 0) for v in action.thrusters)
-
-
-def run_window(world: KinetixWorld, action: KinetixAction) -> tuple[int, int]:
-    """Hold one action for a decision window: (event, steps run)."""
-    motors, thrusters = controls(action)
-    for k in range(REPEAT):
-        event = world.step(motors, thrusters)
-        if event != EVENT_NONE:
-            return event, k + 1
-    return EVENT_NONE, REPEAT
-
-
 def replay(level: Level, actions: list[KinetixAction]) -> Rollout:
-    """Run a sequence from the initial state under the protocol (no-op windows after it ends, up to 16)."""
+    """Run a sequence from the initial state under the protocol (idle windows after it ends, up to MAX_DECISIONS)."""
     world = KinetixWorld(level)
-    idle = KinetixAction()
-    for d in range(DECISIONS):
-        event, steps = run_window(world, actions[d] if d < len(actions) else idle)
+    for d in range(MAX_DECISIONS):
+        event, steps = run_window(world, actions[d] if d < len(actions) else None)
         if event != EVENT_NONE:
             return Rollout(event, d * REPEAT + steps)
-    return Rollout(EVENT_NONE, DECISIONS * REPEAT)
+    return Rollout(EVENT_NONE, MAX_DECISIONS * REPEAT)
 
 
 def random_rollouts(level: Level, codec: KinetixCodec, rng: np.random.Generator, n: int):
     """n uniform random sequences (as MOCK plays) with their outcomes."""
     out = []
     for _ in range(n):
-        sequence = [codec.sample(rng) for _ in range(DECISIONS)]
+        sequence = [codec.sample(rng) for _ in range(MAX_DECISIONS)]
         result = replay(level, sequence)
         if result.event == EVENT_GOAL:
             sequence = sequence[: (result.env_step - 1) // REPEAT + 1]
@@ -68,7 +51,7 @@ def beam_search(level: Level, codec: KinetixCodec, width: int = 3) -> list[Kinet
     replayed fresh before it counts."""
     actions = codec.actions()
     beam: list[tuple[KinetixWorld, list[KinetixAction]]] = [(KinetixWorld(level), [])]
-    for _ in range(DECISIONS):
+    for _ in range(MAX_DECISIONS):
         children: list[tuple[float, int, KinetixWorld, list[KinetixAction]]] = []
         for world, prefix in beam:
             for a in actions:

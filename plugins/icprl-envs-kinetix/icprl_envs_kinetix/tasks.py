@@ -1,26 +1,38 @@
-"""Kinetix task sets: the project's own generated levels (package data, the default) and Kinetix's 74 official levels.
+"""Kinetix task sets: the project's own generated levels (package data, the default, or a user's `task_file` in the
+same format) and Kinetix's 74 official levels.
 
-The official levels are read as data from the installed `kinetix-env` distribution's files (found through its
-metadata, without importing it, since it pulls JAX), or from a folder holding `s/`, `m/`, `l/` level files.
-Task ids are `<size>/<name>`: `s/h0_weak_thrust` for official levels, `s/thrust_hop_003` for the project's own.
-Each split has a fixed order that interleaves sizes, and inside a size templates, round-robin, so the first N tasks
-cover them evenly.
+The own set has the splits `test` and `train`, and each of its tasks the solution the project's solver recorded, as
+one solving play. The official levels form one split, `test`, with no recorded plays; they are read as data from the
+installed `kinetix-env` distribution's files (found through its metadata, without importing it, since it pulls JAX),
+or from a folder holding `s/`, `m/`, `l/` level files. Task ids are `<size>/<name>`: `s/h0_weak_thrust` for official
+levels, `s/thrust_hop_003` for the project's own. Each split has a fixed order that interleaves sizes, and inside a
+size templates, round-robin, so the first N tasks cover them evenly.
+
+Files are untrusted: read through `read_json_file`, validated with pydantic, any error one line naming the file.
 """
 
 from __future__ import annotations
 
-import gzip
-import json
+from collections import Counter
 from functools import cache
 from importlib import metadata, resources
 from pathlib import Path
+from typing import TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from icprl_envs_kinetix.level import Level, load_level
+from icprl_core.protocols import InvalidAction
+from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
 
+from icprl_envs_kinetix.codec import codec_for_level
+from icprl_envs_kinetix.level import Level
+from icprl_envs_kinetix.play import MAX_DECISIONS
+
+ENV_NAME = "kinetix"
 SIZES = ("s", "m", "l")
 OWN_DATA = "levels.json.gz"
+
+Model = TypeVar("Model", bound=BaseModel)
 
 
 class OwnTask(BaseModel):
@@ -28,19 +40,44 @@ class OwnTask(BaseModel):
 
     model_config = ConfigDict(frozen=True)
 
-    task_id: str
+    task_id: str = Field(pattern=r"^[sml]/[^/]+$", description="<size>/<name>, size one of s, m, l")
     template: str
     seed: int
     split: str
     level: Level
-    solution: list[list[int]] = Field(description="compact action vectors, one per decision")
+    solution: list[list[int]] = Field(
+        min_length=1, max_length=MAX_DECISIONS, description="compact action vectors, one per decision"
+    )
     solution_steps: int = Field(ge=1, description="env step of the success event when the solution is replayed")
     random_success_rate: float = Field(ge=0.0, le=1.0, description="share of the generator's random rollouts won")
+
+    @model_validator(mode="after")
+    def _solution_fits_the_level(self) -> OwnTask:
+        self.play()
+        return self
+
+    def play(self) -> tuple[str, ...]:
+        """The solution as canonical action texts, one per decision: the task's solving play."""
+        codec = codec_for_level(self.level)
+        texts = []
+        for k, vector in enumerate(self.solution):
+            try:
+                texts.append(codec.format(codec.from_vector(vector)))
+            except InvalidAction as exc:
+                raise ValueError(f"solution decision {k + 1}: {exc}") from None
+        return tuple(texts)
 
 
 class OwnTaskFile(BaseModel):
     generator: dict[str, object]
     tasks: list[OwnTask]
+
+    @model_validator(mode="after")
+    def _ids_are_unique(self) -> OwnTaskFile:
+        twice = sorted(task_id for task_id, n in Counter(t.task_id for t in self.tasks).items() if n > 1)
+        if twice:
+            raise ValueError(f"task ids given more than once: {', '.join(twice[:5])}")
+        return self
 
 
 def round_robin(groups: list[list[str]]) -> list[str]:
@@ -72,52 +109,55 @@ def official_level_dir() -> Path | None:
 
 
 class OfficialLevels:
-    """The level files of a folder with `s/`, `m/`, `l/` subfolders, read lazily."""
+    """The level files of a folder with `s/`, `m/`, `l/` subfolders: one split, `test`; each file read when first
+    played."""
 
     def __init__(self, level_dir: str | Path) -> None:
         self.root = Path(level_dir)
         if not all((self.root / size).is_dir() for size in SIZES):
             raise FileNotFoundError(f"{self.root} has no s/, m/, l/ level folders")
         ids = [f"{size}/{p.stem}" for size in SIZES for p in sorted((self.root / size).glob("*.json"))]
-        self.ids = interleave(ids)
+        self.index = TaskIndex(ENV_NAME, {"test": interleave(ids)})
         self._cache: dict[str, Level] = {}
 
-    def task_ids(self, split: str) -> list[str]:
-        if split not in ("test", "train"):
-            raise KeyError(f"unknown split {split!r}: the official levels form one split, 'test'")
-        return list(self.ids) if split == "test" else []
-
     def level(self, task_id: str) -> Level:
+        self.index.check(task_id)
         if task_id not in self._cache:
-            if task_id not in self.ids:
-                raise KeyError(f"unknown official Kinetix level {task_id!r}")
-            self._cache[task_id] = load_level(self.root / f"{task_id}.json")
+            self._cache[task_id] = read_model(Level, self.root / f"{task_id}.json", "level file")
         return self._cache[task_id]
 
 
 class OwnLevels:
-    """The project's generated level set, shipped as gzipped JSON package data."""
+    """The project's generated level set (package data, read once per process), or a user's file in its format."""
 
-    def __init__(self, path: str | Path | None = None) -> None:
-        self.file = _read_own(str(path) if path else None)
+    def __init__(self, task_file: str | Path | None = None) -> None:
+        self.file = _packaged() if task_file is None else read_model(OwnTaskFile, task_file)
         self.tasks = {t.task_id: t for t in self.file.tasks}
-
-    def task_ids(self, split: str) -> list[str]:
-        ids = [t.task_id for t in self.file.tasks if t.split == split]
-        if not ids:
-            raise KeyError(f"unknown split {split!r}; splits: {sorted({t.split for t in self.file.tasks})}")
-        return interleave(ids, {t.task_id: t.template for t in self.file.tasks})
+        template_of = {t.task_id: t.template for t in self.file.tasks}
+        split_ids = {
+            split: interleave([t.task_id for t in self.file.tasks if t.split == split], template_of)
+            for split in dict.fromkeys(t.split for t in self.file.tasks)
+        }
+        self.index = TaskIndex(ENV_NAME, split_ids, {t.task_id: [t.play()] for t in self.file.tasks})
 
     def level(self, task_id: str) -> Level:
-        if task_id not in self.tasks:
-            raise KeyError(f"unknown Kinetix task {task_id!r}")
+        self.index.check(task_id)
         return self.tasks[task_id].level
 
 
+def read_model(model: type[Model], path: str | Path, what: str = "task file") -> Model:
+    """A JSON file (plain or gzip) validated as `model`, or TaskFileError in one line naming the file."""
+    data = read_json_file(path, what)
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        message = " ".join(first["msg"].split())
+        raise TaskFileError(f"{what} {path}: {where + ': ' if where else ''}{message}") from None
+
+
 @cache
-def _read_own(path: str | None) -> OwnTaskFile:
-    if path is None:
-        raw = resources.files(__package__).joinpath("data", OWN_DATA).read_bytes()
-    else:
-        raw = Path(path).read_bytes()
-    return OwnTaskFile.model_validate(json.loads(gzip.decompress(raw)))
+def _packaged() -> OwnTaskFile:
+    with resources.as_file(resources.files(__package__).joinpath("data", OWN_DATA)) as path:
+        return read_model(OwnTaskFile, path, "packaged task file")
