@@ -50,3 +50,13 @@ def red_drop():
 @pytest.fixture
 def tie_drop():
     return drop_level((BLUE, RED))
+
+
+@pytest.fixture
+def motor_wheel():
+    """A green wheel on a fixed hub, driven by one motor on binding 0 (speed 1: 6 rad/s)."""
+    b = LevelBuilder()
+    hub = b.box(2.5, 2.5, 0.1, 0.1, fixed=True)
+    wheel = b.ball(2.5, 2.5, 0.2, role=GREEN)
+    b.joint(hub, wheel, (2.5, 2.5), motor=True, speed=1.0)
+    return b.level()

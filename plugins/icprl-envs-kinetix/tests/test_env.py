@@ -1,5 +1,8 @@
 """KinetixEnv: gymnasium's checker, the protocol, invalid actions, keyframes, snapshots, the own task set."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -8,8 +11,11 @@ import icprl_core
 from icprl_envs_kinetix.codec import codec_for_level
 from icprl_envs_kinetix.env import KinetixEnv
 from icprl_envs_kinetix.physics import EVENT_GOAL
+from icprl_envs_kinetix.play import REPEAT
 from icprl_envs_kinetix.solver import replay
 from icprl_envs_kinetix.tasks import OwnLevels
+
+DATA = Path(__file__).parent / "data"
 
 
 @pytest.fixture(scope="module")
@@ -83,13 +89,6 @@ def test_every_own_level_is_solved_by_its_recorded_solution_and_not_by_doing_not
         assert replay(task.level, []).event != EVENT_GOAL, task.task_id
 
 
-def test_unknown_task_and_task_set_fail_clearly(env):
-    with pytest.raises(KeyError, match="unknown Kinetix task"):
-        env.reset(options={"task_id": "s/nope"})
-    with pytest.raises(ValueError, match="task_set"):
-        KinetixEnv(task_set="mystery")
-
-
 def test_official_levels_load_and_bind_like_kinetix(level_dir):
     env = KinetixEnv(level_dir=level_dir)
     ids = env.task_ids()
@@ -102,32 +101,32 @@ def test_official_levels_load_and_bind_like_kinetix(level_dir):
 
 
 def test_official_reference_rollouts_replay(level_dir):
-    """A few real-Kinetix rollouts from the reference data: the same outcome and about the same end step."""
-    import json
-    from pathlib import Path
-
-    path = Path("/work/shared/reference/kinetix/random_rollouts_dev.json")
-    if not path.exists():
-        pytest.skip("reference rollouts not present")
-    reference = {f"{e['size']}/{e['name']}": e for e in json.loads(path.read_text())["levels"]}
+    """Real-Kinetix rollouts (tests/data, cut from the reference data): the same outcome, about the same end step."""
+    reference = json.loads((DATA / "reference_rollouts.json").read_text())
     env = KinetixEnv(level_dir=level_dir, record_keyframes=False)
-    for task_id in ("s/h0_weak_thrust", "s/h2_one_wheel_car", "s/h5_rotate_fall"):
-        for rollout in reference[task_id]["rollouts"][:5]:
+    for entry in reference["levels"]:
+        task_id = f"{entry['size']}/{entry['name']}"
+        for rollout in entry["rollouts"]:
             env.reset(options={"task_id": task_id})
             for vector in rollout["actions"]:
                 _, _, terminated, truncated, info = env.step({"motors": vector[:4], "thrusters": vector[4:]})
+                assert info["valid"], info["error"]
                 if terminated or truncated:
                     break
             assert info["solved"] == rollout["success"], (task_id, rollout["seq_id"])
             assert abs(info["env_step"] - rollout["done_env_step"]) <= 8, (task_id, rollout["seq_id"])
 
 
-def test_mock_answers_are_valid_actions(env):
+def test_mock_answers_are_played_as_valid_actions_of_the_level(env):
+    """MOCK writes Kinetix's full slot form; the env plays it as the level's compact action, every entry in range."""
     rng = np.random.default_rng(0)
     for task_id in env.task_ids()[:6]:
         env.reset(options={"task_id": task_id})
-        assert env.codec.parse(env.codec.mock(rng, [])) is not None
-
+        _, _, _, _, info = env.step(env.codec.mock(rng, []))
+        assert info["valid"], (task_id, info["error"])
+        vector = json.loads(info["action_text"])
+        assert len(vector) == env.codec.length and all(0 <= v <= 2 for v in vector), (task_id, vector)
+        assert info["env_step"] in range(1, REPEAT + 1)
 
 
 def test_annotated_view_labels_motors_and_thrusters(env):

@@ -42,16 +42,8 @@ def test_progress_grows_as_green_nears_blue(blue_drop):
     assert 0.2 < world.progress() < 1.0
 
 
-def motor_wheel(speed=1.0):
-    b = LevelBuilder()
-    hub = b.box(2.5, 2.5, 0.1, 0.1, fixed=True)
-    wheel = b.ball(2.5, 2.5, 0.2, role=GREEN)
-    b.joint(hub, wheel, (2.5, 2.5), motor=True, speed=speed)
-    return b.level()
-
-
-def test_motor_drives_toward_its_speed_softly():
-    world = KinetixWorld(motor_wheel())
+def test_motor_drives_toward_its_speed_softly(motor_wheel):
+    world = KinetixWorld(motor_wheel)
     wheel = world.bodies[-1]
     world.step((1.0, 0, 0, 0), (0, 0))
     first = wheel.angular_velocity
@@ -65,8 +57,8 @@ def test_motor_drives_toward_its_speed_softly():
     assert wheel.angular_velocity == pytest.approx(-6.0, abs=0.3)
 
 
-def test_motor_follows_its_binding_slot_only():
-    world = KinetixWorld(motor_wheel())
+def test_motor_follows_its_binding_slot_only(motor_wheel):
+    world = KinetixWorld(motor_wheel)
     for _ in range(10):
         world.step((0.0, 1.0, 1.0, 1.0), (1.0, 1.0))
     assert world.bodies[-1].angular_velocity == pytest.approx(0.0, abs=1e-9)
