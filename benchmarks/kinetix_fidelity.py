@@ -17,9 +17,8 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+from icprl_core.testing import reference_path
 from icprl_envs_kinetix.env import KinetixEnv
-
-REFERENCE = Path("/work/shared/reference/kinetix/random_rollouts_dev.json")
 
 
 def slot_form(vector: list[int]) -> dict[str, list[int]]:
@@ -29,9 +28,12 @@ def slot_form(vector: list[int]) -> dict[str, list[int]]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--level-dir", "--wheel", dest="level_dir", help="kinetix/levels folder (default: installed)")
-    parser.add_argument("--reference", type=Path, default=REFERENCE)
+    parser.add_argument("--reference", type=Path, help="random_rollouts_dev.json (default: the shared reference data)")
     args = parser.parse_args()
-    reference = json.loads(args.reference.read_text())
+    path = args.reference or reference_path("kinetix", "random_rollouts_dev.json")
+    if path is None:
+        raise SystemExit("no reference rollouts here: pass --reference PATH or set ICPRL_REFERENCE")
+    reference = json.loads(path.read_text())
     env = KinetixEnv(task_set="official", level_dir=args.level_dir, record_keyframes=False, render_mode=None)
 
     agree, total, agree_real_wins, real_wins = defaultdict(int), defaultdict(int), 0, 0

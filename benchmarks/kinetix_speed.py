@@ -31,7 +31,7 @@ def main() -> None:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
     levels = OfficialLevels(args.level_dir or official_level_dir())
     steps, seconds, cpu = defaultdict(int), defaultdict(float), defaultdict(float)
-    for index, task_id in enumerate(levels.task_ids("test")):
+    for index, task_id in enumerate(levels.index.ids("test")):
         level = levels.level(task_id)
         codec = codec_for_level(level)
         rng = np.random.default_rng(index)
