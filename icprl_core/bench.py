@@ -34,13 +34,14 @@ class BenchConfig(BaseModel):
     seed: int = 0
     workers: int = Field(default=1, ge=1)
     executor: str = "local"
+    executor_options: dict[str, Any] = Field(default_factory=dict)
     batch_size: int = Field(default=8, ge=1)
     env_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
     agent: AgentConfig = Field(default_factory=AgentConfig)
 
     def identity(self) -> dict[str, Any]:
         """What must match for `--resume` to continue a run (not where or how fast it runs)."""
-        return self.model_dump(exclude={"workers", "executor", "batch_size"})
+        return self.model_dump(exclude={"workers", "executor", "executor_options", "batch_size"})
 
 
 class BenchError(Exception):
@@ -158,7 +159,7 @@ def run_bench(
         counts[r.env][1] += int(r.solved)
     results = ResultsFile(out / EPISODES)
     try:
-        executor = registry().build("executors", config.executor, workers=config.workers)
+        executor = registry().build("executors", config.executor, workers=config.workers, **config.executor_options)
     except (RegistryError, ValueError) as exc:
         raise BenchError(str(exc)) from None
     work = functools.partial(run_batch, config.agent)

@@ -125,6 +125,7 @@ def _progress_printer():
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--executor", default="local", show_default=True)
+@click.option("--executor-option", "executor_opts", multiple=True, help="KEY=VALUE for the executor's factory.")
 @click.option("--batch-size", type=click.IntRange(min=1), default=8, show_default=True, help="Episodes per model call.")
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder (default: a new one in runs/).")
 @click.option("--resume", is_flag=True, help="Continue the run in --out, skipping finished episodes.")
@@ -162,6 +163,7 @@ def bench(**o: Any) -> None:
             seed=o["seed"],
             workers=o["workers"],
             executor=o["executor"],
+            executor_options=parse_assignments(o["executor_opts"], "--executor-option"),
             batch_size=o["batch_size"],
             env_options=env_options(o["env_opts"], envs),
             agent=AgentConfig(
@@ -253,10 +255,11 @@ def report(dirs, out) -> None:
 @click.option("--annotator", default="template", show_default=True)
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--executor", default="local", show_default=True)
+@click.option("--executor-option", "executor_opts", multiple=True, help="KEY=VALUE for the executor's factory.")
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 @click.option("--out", type=click.Path(path_type=Path), required=True)
 @click.option("--resume", is_flag=True, help="Continue the dataset in --out (same configuration), skipping finished tasks.")
-def curate(envs, split, tasks, cap, seed, annotator, workers, executor, env_opts, out, resume) -> None:
+def curate(envs, split, tasks, cap, seed, annotator, workers, executor, executor_opts, env_opts, out, resume) -> None:
     """Curate a balanced world-model dataset (solving and diverse failing actions, keyframes, annotations)."""
     from rich.console import Console
     from rich.progress import Progress
@@ -273,7 +276,8 @@ def curate(envs, split, tasks, cap, seed, annotator, workers, executor, env_opts
         progress.update(bar, completed=done, total=total, description=f"{env_name} {task_id}")
 
     try:
-        counts = run_curate(config, out, workers=workers, resume=resume, on_task=update, executor=executor)
+        counts = run_curate(config, out, workers=workers, resume=resume, on_task=update, executor=executor,
+                            executor_options=parse_assignments(executor_opts, "--executor-option"))
     except (RegistryError, ValueError, KeyError) as exc:
         raise click.ClickException(str(exc).strip("'\"")) from None
     finally:

@@ -217,8 +217,9 @@ def curate(
     on_task: Callable[[str, str, int, int], None] | None = None, executor: str = "local",
     executor_options: dict[str, Any] | None = None,
 ) -> dict[str, int]:
-    """Curate a dataset into `out` (resumable) on an executor (batches of one task, so a kill loses at most the tasks
-    in flight); returns counts of tasks, positives and negatives."""
+    """Curate a dataset into `out` (resumable) on an executor, built as `icprl bench` builds it (`workers` and the
+    executor's own options), in batches of one task, so that a kill loses at most the tasks in flight; returns counts
+    of tasks, positives and negatives."""
     reg = registry()
     for env_name in config.envs:
         reg.get("environments", env_name)
@@ -230,8 +231,7 @@ def curate(
     jobs = [job for job in jobs if job not in done]
     counts = {"tasks": 0, "positives": 0, "negatives": 0}
     total = len(jobs)
-    options = {"workers": workers} if executor == "local" else {}
-    runner = reg.build("executors", executor, **{**options, **(executor_options or {})})
+    runner = reg.build("executors", executor, workers=workers, **(executor_options or {}))
     try:
         for results in runner.run(functools.partial(curate_batch, config, out), [[job] for job in jobs]):
             for env_name, task_id, examples in results:

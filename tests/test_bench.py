@@ -142,7 +142,7 @@ def test_same_seed_same_records_whatever_the_workers(plugin_venv: PluginVenv, tm
         (["--env", "toss", "--world-model", "crystal"], "unknown world model 'crystal'; choose from:"),
         (["--env", "toss", "--world-model", "oracle", "--strategy", "dice"], "choose from: lcb, optimist, perturbation"),
         (["--env", "toss", "--runs", "0"], "Invalid value for '--runs'"),
-        (["--env", "toss", "--split", "dev"], "unknown split 'dev'"),
+        (["--env", "toss", "--split", "dev"], "toss has no split 'dev'; its splits: test, train, all"),
         (["--env", "toss", "--env-option", "colour=red"], "bad options"),
         (["--env", "toss", "--env-option", "mode=sideways"], "environment 'toss': ValueError: mode must be"),
         (["--env", "toss", "--env-option", "tasks=0"], "has no tasks"),
