@@ -20,6 +20,8 @@ def json_object(text: str, form: str) -> dict[str, Any]:
         raise InvalidAction(f"not valid JSON: {exc.msg}") from None
     except RecursionError:
         raise InvalidAction("not valid JSON: nested too deeply") from None
+    except ValueError as exc:  # an integer past Python's digit limit, say
+        raise InvalidAction(f"not valid JSON: {str(exc).splitlines()[0][:120]}") from None
     if not isinstance(data, dict):
         raise InvalidAction(f"the JSON form is an object {form}")
     return data
