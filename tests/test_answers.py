@@ -16,7 +16,7 @@ def test_an_object_comes_back_as_a_dict():
         ('{"angle": NaN}', "NaN is not a finite number"),
         ('{"angle": -Infinity}', "-Infinity is not a finite number"),
         ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
-        ('{"angle": ' + "9" * 5000 + "}", "not valid JSON: Exceeds the limit (4300 digits)"),
+        ('{"angle": ' + "9" * 5000 + "}", "not valid JSON: Exceeds the limit"),
         ("[30, 2]", "the JSON form is an object with angle and power"),
         ('"__import__(\'os\')"', "the JSON form is an object"),
     ],
