@@ -1,6 +1,7 @@
 """Build the project's pool games: seeded racks (seed = game number) and a recorded solution for each, found by
-the rollout solver. Games 0-99 are the `test` split (the benchmark's 100 games), 100-199 the `train` split. Deterministic; resumable (games already in the output are kept while their solutions still
-replay) and splittable by range.
+the rollout solver (which plays each shot with the env's own step, `play.take_shot`). Games 0-99 are the `test`
+split (the benchmark's 100 games), 100-199 the `train` split. Deterministic; resumable (games already in the output
+are kept while their solutions still replay) and splittable by range.
 
     python -m icprl_envs_pool.build_tasks [--games 200] [--start 0] [--stop 200] [--out PATH]
 """
@@ -13,7 +14,10 @@ import json
 from importlib import resources
 from pathlib import Path
 
+from icprl_core.tasks import read_json_file
+
 from icprl_envs_pool.codec import PoolCodec
+from icprl_envs_pool.play import MAX_SHOTS
 from icprl_envs_pool.solver import play, solve
 from icprl_envs_pool.tasks import GAMES_FILE, seeded_rack
 
@@ -24,13 +28,13 @@ TEST_GAMES = 100  # games below this number are the test split, the rest train
 def _read(path: Path) -> dict[int, dict]:
     if not path.exists():
         return {}
-    return {int(g["game"]): g for g in json.loads(gzip.decompress(path.read_bytes()))["games"]}
+    return {int(g["game"]): g for g in read_json_file(path, "games file")["games"]}
 
 
 def _write(path: Path, games: dict[int, dict]) -> None:
     splits = {"test": [f"game-{g}" for g in sorted(games) if g < TEST_GAMES],
               "train": [f"game-{g}" for g in sorted(games) if g >= TEST_GAMES]}
-    doc = {"source": "icprl_envs_pool.build_tasks", "max_shots": 15, "splits": splits,
+    doc = {"source": "icprl_envs_pool.build_tasks", "max_shots": MAX_SHOTS, "splits": splits,
            "games": [games[g] for g in sorted(games)]}
     path.write_bytes(gzip.compress(json.dumps(doc, separators=(",", ":")).encode(), mtime=0))
 

@@ -3,7 +3,6 @@ attempt), and the table carries over between shots."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -13,13 +12,13 @@ from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
 from icprl_core.models import BenchmarkProtocol
 
 from icprl_envs_pool.codec import PoolCodec, PoolShot
-from icprl_envs_pool.physics import POCKETED, BallSystem, Physics, ShotResult, default_physics
+from icprl_envs_pool.physics import BallSystem, ShotResult, default_physics
+from icprl_envs_pool.play import MAX_SHOTS, Shot, free_spot, take_shot
 from icprl_envs_pool.prompts import fill, prompt_pieces
 from icprl_envs_pool.render import render_table
 from icprl_envs_pool.rules import CUE, NINE, judge, lowest_ball
-from icprl_envs_pool.tasks import TaskSet, default_tasks, load_task_file
+from icprl_envs_pool.tasks import PoolTask, default_tasks, read_task_file
 
-MAX_SHOTS = 15
 RULES = ("deepphy", "legal")
 POCKET_NAMES = {"lb": "bottom-left", "lc": "left side", "lt": "top-left", "rb": "bottom-right", "rc": "right side",
                 "rt": "top-right"}
@@ -35,30 +34,6 @@ class PoolSnapshot:
     done: bool
     pocketed: tuple[str, ...]
     actions: tuple[Any, ...]
-
-
-def aim_at(cue_xy, target_xy) -> float:
-    """pooltool's `aim.at_ball`: the direction (degrees, counter-clockwise from +x) from the cue ball to the target."""
-    return math.degrees(math.atan2(target_xy[1] - cue_xy[1], target_xy[0] - cue_xy[0])) % 360.0
-
-
-def free_spot(phys: Physics, balls: dict[str, tuple[float, float]], spot: tuple[float, float]) -> tuple[float, float]:
-    """`spot` if no ball covers it, else the nearest point (on a R/8 grid) where the cue ball fits."""
-    R, w, l = phys.ball.R, phys.table.w, phys.table.l
-    step = R / 8
-
-    def fits(p):
-        return R <= p[0] <= w - R and R <= p[1] <= l - R and all(math.dist(p, q) >= 2 * R for q in balls.values())
-
-    if fits(spot):
-        return spot
-    for ring in range(1, 400):
-        span = range(-ring, ring + 1)
-        cands = [(spot[0] + i * step, spot[1] + j * step) for i in span for j in span if max(abs(i), abs(j)) == ring]
-        cands = sorted((p for p in cands if fits(p)), key=lambda p: (math.dist(p, spot), p))
-        if cands:
-            return cands[0]
-    raise RuntimeError("no free spot for the cue ball")
 
 
 class PoolEnv(PhysicsEnv):
@@ -84,95 +59,76 @@ class PoolEnv(PhysicsEnv):
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
         self.rules = rules
         self.phys = default_physics()
-        self._tasks: TaskSet = load_task_file(task_file) if task_file else default_tasks()
+        self._games = read_task_file(task_file) if task_file else default_tasks()
+        self.tasks = self._games.index
         self.system: BallSystem | None = None
         self._pocketed: list[str] = []
 
     # ---- tasks ----------------------------------------------------------------------------------------------
-    def task_ids(self, split: str = "test") -> list[str]:
-        return self._tasks.ids(split)
-
-    def task(self, task_id: str):
-        return self._tasks.tasks[task_id]
+    def task(self, task_id: str) -> PoolTask:
+        """The task's starting table (and its recorded solution)."""
+        self.tasks.check(task_id)
+        return self._games.tasks[task_id]
 
     def _load(self, task_id: str) -> None:
-        if task_id not in self._tasks.tasks:
-            raise KeyError(f"unknown pool task {task_id!r}")
-        self.system = BallSystem(self.phys, dict(self._tasks.tasks[task_id].balls))
+        self.system = BallSystem(self.phys, dict(self._games.tasks[task_id].balls))
         self._pocketed = []
 
     # ---- one shot -------------------------------------------------------------------------------------------
-    def _respot_cue(self) -> bool:
-        """DeepPHY's respot: a pocketed cue ball comes back at (w/2, l/4), nudged off any ball sitting there."""
-        i = self.system.index(CUE)
-        if self.system.s[i] != POCKETED:
-            return False
-        others = {b: p for b, p in self.system.positions().items() if b != CUE}
-        self.system.r[i] = free_spot(self.phys, others, self.phys.respot_xy)
-        self.system.v[i] = 0.0
-        self.system.w[i] = 0.0
-        self.system.s[i] = 0
-        return True
-
     def _apply(self, action: PoolShot) -> StepOutcome:
-        respotted = self._respot_cue()
-        before = self.system.positions()
-        break_shot = self._steps == 1 and len(before) == 10  # a full rack: the first shot is the break
-        target = lowest_ball(before)
-        phi = action.phi if action.phi is not None else aim_at(before[CUE], before[target])
-        start = self.system.copy()
-        self.system.strike(action.V0, phi, action.a, action.b)
-        shot = self.system.simulate(record=self.record_keyframes)
-        pocketed = [b for b, _, _ in shot.pocketed]
+        shot = take_shot(self.system, action, record=self.record_keyframes)
+        result, pocketed = shot.result, shot.pocketed
         self._pocketed += [b for b in pocketed if b != CUE]
-        verdict = judge(shot, list(before), break_shot)
+        break_shot = self._steps == 1 and len(shot.before) == 10  # a full rack: the first shot is the break
+        verdict = judge(result, list(shot.before), break_shot)
         nine = NINE in pocketed
         solved = nine and (self.rules == "deepphy" or verdict.legal)
         info = {
             "shot": self._steps,
-            "phi": phi,
-            "target": target,
+            "phi": shot.phi,
+            "target": shot.target,
             "pocketed": [b for b in pocketed if b != CUE],
-            "pockets": {b: p for b, p, _ in shot.pocketed},
+            "pockets": {b: p for b, p, _ in result.pocketed},
             "cue_scratch": CUE in pocketed,
-            "cue_respotted": respotted,
-            "first_ball_hit": shot.first_ball_hit(CUE),
+            "cue_respotted": shot.respotted,
+            "first_ball_hit": result.first_ball_hit(CUE),
             "legal": verdict.legal,
             "foul": verdict.reason or None,
             "nine_pocketed": nine,
             "win_deepphy": nine,
             "win_legal": nine and verdict.legal,
-            "n_events": len(shot.events),
+            "n_events": len(result.events),
         }
         outcome = StepOutcome(
             solved=solved,
             progress=self._progress(),
             # the 9 down ends the game (a loss under rules="legal" if the shot was a foul), as does an empty table
             terminated=nine or lowest_ball(self.system.positions()) is None,
-            events=self._describe(shot, target, verdict),
+            events=self._describe(result, shot.target, verdict),
             info=info,
         )
         if self.record_keyframes:
-            outcome.keyframes = self._keyframes(start, shot)
+            outcome.keyframes = self._keyframes(shot)
         return outcome
 
-    def _keyframes(self, start: BallSystem, shot: ShotResult) -> list[np.ndarray]:
+    def _keyframes(self, shot: Shot) -> list[np.ndarray]:
         """The 5 frames uniformly spaced over the shot (drawn only for those 5 instants)."""
         frames = 60
-        times = [shot.duration * (k + 1) / frames for k in keyframe_indices(frames)]
-        return [render_table(self.phys, shot.positions_at(start, t), self.image_shape) for t in times]
+        result = shot.result
+        times = [result.duration * (k + 1) / frames for k in keyframe_indices(frames)]
+        return [render_table(self.phys, result.positions_at(shot.start, t), self.image_shape) for t in times]
 
-    def _describe(self, shot: ShotResult, target: str | None, verdict) -> list[str]:
+    def _describe(self, result: ShotResult, target: str | None, verdict) -> list[str]:
         events = []
-        first = shot.first_ball_hit(CUE)
+        first = result.first_ball_hit(CUE)
         if first is None:
             events.append("The cue ball hit no ball.")
         else:
             events.append(f"The cue ball hit the {first} first" + ("." if first == target else f", not the {target}."))
-        for ball, pocket, t in shot.pocketed:
+        for ball, pocket, t in result.pocketed:
             name = "The cue ball" if ball == CUE else f"The {ball}"
             events.append(f"{name} fell into the {POCKET_NAMES.get(pocket, pocket)} pocket after {t:.1f} s.")
-        if not shot.pocketed:
+        if not result.pocketed:
             events.append("No ball was pocketed.")
         if not verdict.legal:
             events.append(f"Foul under 9-ball rules: {verdict.reason}")

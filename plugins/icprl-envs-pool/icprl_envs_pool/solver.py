@@ -6,29 +6,17 @@ from __future__ import annotations
 import numpy as np
 
 from icprl_envs_pool.codec import PoolCodec
-from icprl_envs_pool.env import aim_at, free_spot
 from icprl_envs_pool.physics import BallSystem, default_physics
-from icprl_envs_pool.rules import CUE, NINE, lowest_ball
-
-MAX_SHOTS = 15
+from icprl_envs_pool.play import MAX_SHOTS, take_shot
+from icprl_envs_pool.rules import NINE
 
 
 def play(balls: dict[str, tuple[float, float]], shots: list[str], codec: PoolCodec) -> tuple[bool, int]:
-    """Replay option texts from a rack under DeepPHY's protocol: (9 pocketed, shots used)."""
-    phys = default_physics()
-    system = BallSystem(phys, dict(balls))
+    """Replay option texts from a rack under DeepPHY's protocol, shot by shot as the env plays them:
+    (9 pocketed, shots used)."""
+    system = BallSystem(default_physics(), dict(balls))
     for k, text in enumerate(shots, start=1):
-        on_table = system.positions()
-        if CUE not in on_table:
-            i = system.index(CUE)
-            system.r[i] = free_spot(phys, on_table, phys.respot_xy)
-            system.s[i] = 0
-            on_table = system.positions()
-        shot = codec.parse(text)
-        target = lowest_ball(on_table)
-        system.strike(shot.V0, aim_at(on_table[CUE], on_table[target]), shot.a, shot.b)
-        result = system.simulate()
-        if NINE in {b for b, _, _ in result.pocketed}:
+        if NINE in take_shot(system, codec.parse(text)).pocketed:
             return True, k
     return False, len(shots)
 

@@ -1,17 +1,21 @@
-"""The pool task sets: seeded 9-ball racks (the project's 100 games) and the reference formats (pooltool's racks
-`racks_*.json` as `game-N`, single-shot layouts `single_shots_*.json` as `layout-N`), validated on the way in."""
+"""The pool task sets: the project's seeded 9-ball games (packaged, read once per process: `test` games 0-99, `train`
+100-199, `all`) and a user's `task_file` in the same format or the reference ones (pooltool's racks `racks_*.json` as
+`game-N`, single-shot layouts `single_shots_*.json` as `layout-N`). Files are read with `read_json_file` and
+validated (pydantic); whatever is wrong with one is a TaskFileError line naming it."""
 
 from __future__ import annotations
 
-import gzip
-import json
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
 
 from icprl_envs_pool.physics import default_physics
 
@@ -74,50 +78,110 @@ def seeded_rack(seed: int) -> dict[str, tuple[float, float]]:
     return dict(sorted(balls.items(), key=lambda kv: BALL_IDS.index(kv[0])))
 
 
-class TaskSet:
-    """Tasks by id, and the splits' fixed orders."""
+class _Layout(BaseModel):
+    """One of pooltool's single-shot layouts: the cue ball and one object ball."""
 
-    def __init__(self, tasks: list[PoolTask], splits: dict[str, list[str]]):
-        self.tasks = {t.task_id: t for t in tasks}
-        self.splits = splits
+    model_config = ConfigDict(extra="ignore")
 
-    def ids(self, split: str) -> list[str]:
-        if split not in self.splits:
-            raise KeyError(f"unknown split {split!r}; this task set has {sorted(self.splits)}")
-        return list(self.splits[split])
+    layout: int
+    cue_xy: tuple[float, float]
+    obj_id: str = "1"
+    obj_xy: tuple[float, float]
 
 
-def _read_json(path: Path) -> dict:
-    raw = path.read_bytes()
-    if path.suffix == ".gz":
-        raw = gzip.decompress(raw)
-    data = json.loads(raw)
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a JSON object")
-    return data
+class _Game(BaseModel):
+    """One game of a racks or games file (`task_id` defaults to `game-N`)."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    game: int | None = None
+    task_id: str | None = None
+    balls: dict[str, tuple[float, float]]
+    seed: int | None = None
+    solution: list[str] = Field(default_factory=list)
 
 
-def load_task_file(path: str | Path) -> TaskSet:
-    """A reference racks file, a single-shots file, or a games file written by `build_tasks`."""
-    path = Path(path)
-    data = _read_json(path)
-    if "layouts" in data:  # pooltool single shots: cue + ball "1"
-        tasks = [PoolTask(task_id=f"layout-{int(x['layout'])}",
-                          balls={"cue": x["cue_xy"], str(x.get("obj_id", "1")): x["obj_xy"]}) for x in data["layouts"]]
-    elif "games" in data:
-        tasks = [PoolTask(task_id=g.get("task_id", f"game-{int(g['game'])}"), balls=g["balls"], seed=g.get("seed"),
-                          solution=g.get("solution", [])) for g in data["games"]]
-    else:
-        raise ValueError(f"{path}: neither a racks/games file nor a single-shots file")
-    ids = [t.task_id for t in tasks]
-    splits = {"test": ids, "all": ids}
-    for name, members in (data.get("splits") or {}).items():
-        splits[str(name)] = [str(m) for m in members]
-    return TaskSet(tasks, splits)
+class _TaskFile(BaseModel):
+    """A task file: pooltool's single shots (`layouts`), its racks or our games (`games`), and optional splits."""
+
+    model_config = ConfigDict(extra="ignore")
+
+    layouts: list[_Layout] | None = None
+    games: list[_Game] | None = None
+    splits: dict[str, list[str]] | None = None
+
+    def tasks(self) -> list[PoolTask]:
+        """The file's tasks in its order; ValueError names the first that is not a valid table."""
+        if self.layouts is not None:
+            return [_task(f"layout-{x.layout}", {"cue": x.cue_xy, x.obj_id: x.obj_xy}) for x in self.layouts]
+        if self.games is not None:
+            return [_task(_game_id(k, g), g.balls, seed=g.seed, solution=g.solution) for k, g in enumerate(self.games)]
+        raise ValueError("neither a racks/games file (`games`) nor a single-shots file (`layouts`)")
+
+
+def _game_id(k: int, game: _Game) -> str:
+    if game.task_id is not None:
+        return game.task_id
+    if game.game is None:
+        raise ValueError(f"games.{k}: a game needs `game` (its number) or `task_id`")
+    return f"game-{game.game}"
+
+
+def _task(task_id: str, balls: dict, **fields) -> PoolTask:
+    try:
+        return PoolTask(task_id=task_id, balls=balls, **fields)
+    except ValidationError as exc:
+        raise ValueError(f"{task_id}: {exc.errors()[0]['msg'].removeprefix('Value error, ')}") from None
+
+
+@dataclass(frozen=True)
+class PoolTasks:
+    """A task set: its tasks by id, and the index (splits in their fixed order, the recorded solving plays)."""
+
+    tasks: Mapping[str, PoolTask]
+    index: TaskIndex
+
+
+def read_task_file(path: str | Path) -> PoolTasks:
+    """A reference racks file, a single-shots file, or a games file written by `build_tasks` (plain or gzip); a file
+    that cannot be read or is not a valid task file is one TaskFileError line naming it."""
+    data = read_json_file(path)
+    try:
+        if not isinstance(data, dict):
+            raise ValueError("expected a JSON object")
+        parsed = _TaskFile.model_validate(data)
+        tasks = parsed.tasks()
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise TaskFileError(f"task file {path}: {where + ': ' if where else ''}{first['msg']}") from None
+    except ValueError as exc:
+        raise TaskFileError(f"task file {path}: {exc}") from None
+    return _task_set(tasks, parsed.splits or {}, path)
+
+
+def _task_set(tasks: list[PoolTask], named: dict[str, list[str]], path: str | Path) -> PoolTasks:
+    """The splits: `test` and `all` list every task in the file's order; the file's own splits replace or join them.
+    A game's recorded solution is its one solving play."""
+    by_id = {t.task_id: t for t in tasks}
+    if len(by_id) != len(tasks):
+        raise TaskFileError(f"task file {path}: two tasks share an id")
+    ids = list(by_id)
+    splits = {"test": ids, "all": ids, **named}
+    for name, members in splits.items():
+        unknown = next((m for m in members if m not in by_id), None)
+        if unknown is not None:
+            raise TaskFileError(f"task file {path}: split {name!r} names {unknown!r}, which is not a task in the file")
+    plays = {t.task_id: [tuple(t.solution)] for t in tasks if t.solution}
+    try:
+        index = TaskIndex("pooltool", splits, plays)
+    except ValueError as exc:
+        raise TaskFileError(f"task file {path}: {exc}") from None
+    return PoolTasks(by_id, index)
 
 
 @lru_cache(maxsize=1)
-def default_tasks() -> TaskSet:
-    """The project's 100 seeded games and their recorded solutions (`python -m icprl_envs_pool.build_tasks`)."""
+def default_tasks() -> PoolTasks:
+    """The project's 200 seeded games and their recorded solutions (`python -m icprl_envs_pool.build_tasks`)."""
     with resources.as_file(resources.files("icprl_envs_pool").joinpath(GAMES_FILE)) as path:
-        return load_task_file(path)
+        return read_task_file(path)

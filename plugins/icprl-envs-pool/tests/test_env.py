@@ -13,9 +13,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import icprl_core
-from icprl_envs_pool.env import PoolEnv, free_spot
+from icprl_core.models import DecisionRequest
+from icprl_core.prompting import vla_prompt
+from icprl_core.tasks import UnknownSplit, UnknownTask
+from icprl_envs_pool.env import PoolEnv
 from icprl_envs_pool.physics import default_physics
-from icprl_envs_pool.tasks import PoolTask, load_task_file, seeded_rack
+from icprl_envs_pool.play import free_spot
+from icprl_envs_pool.tasks import PoolTask, read_task_file, seeded_rack
 
 PHYS = default_physics()
 W, L, R = PHYS.table.w, PHYS.table.l, PHYS.ball.R
@@ -39,7 +43,8 @@ def test_make_by_name_and_gym_id():
     assert env.protocol.default_strategy == "lcb" and env.protocol.horizon == "multi_step"
     assert len(env.task_ids("test")) == 100 and env.task_ids("test")[0] == "game-0"
     assert len(env.task_ids("train")) == 100 and not set(env.task_ids("train")) & set(env.task_ids("test"))
-    with pytest.raises(KeyError):
+    assert env.task_ids("all") == [f"game-{g}" for g in range(200)] and env.tasks.splits == ("test", "all", "train")
+    with pytest.raises(UnknownSplit, match="pooltool has no split 'within-test'; its splits: test, all, train"):
         env.task_ids("within-test")
     assert isinstance(gymnasium.make("icprl_envs_pool:icprl/Pooltool-v0").unwrapped, PoolEnv)
 
@@ -48,8 +53,8 @@ def test_recorded_solutions_replay_and_win_on_their_last_shot():
     env = PoolEnv(record_keyframes=False)
     for task_id in env.task_ids("test")[:2]:
         env.reset(options={"task_id": task_id})
-        solution = env.task(task_id).solution
-        assert 1 <= len(solution) <= 15
+        (solution,) = env.solutions(task_id)  # one solving play per game: its recorded shots
+        assert solution == tuple(env.task(task_id).solution) and 1 <= len(solution) <= 15
         for k, text in enumerate(solution, start=1):
             _, reward, terminated, truncated, info = env.step(text)
             assert info["valid"] and (reward == 1.0) == (k == len(solution))
@@ -145,8 +150,8 @@ def test_reference_task_files_racks_and_single_shot_layouts(tmp_path):
     assert set(env.system.positions()) == {"cue", "1"}
     gz = tmp_path / "games.json.gz"
     gz.write_bytes(gzip.compress(racks.read_bytes()))
-    assert load_task_file(gz).ids("test") == ["game-7"]
-    with pytest.raises(KeyError):
+    assert read_task_file(gz).index.ids("test") == ["game-7"]
+    with pytest.raises(UnknownTask, match="pooltool has no task 'layout-99'"):
         env.reset(options={"task_id": "layout-99"})
 
 
@@ -187,3 +192,24 @@ def test_single_shot_layout_ends_when_its_ball_is_down(tmp_path):
     env.reset(options={"task_id": "layout-0"})
     _, reward, terminated, _, info = env.step("Speed: Low, Strikespot: Middle Center Spin")
     assert info["pocketed"] == ["1"] and terminated and reward == 0.0  # nothing is left to aim at
+
+
+def test_the_prompt_a_policy_receives_names_the_shot_the_target_and_the_table(tmp_path):
+    follow_in = dict(STRAIGHT_IN, **{"9": (W / 2, L / 4)})  # the 9 sits on the respot point
+    env = PoolEnv(task_file=_games_file(tmp_path, [follow_in]), record_keyframes=False)
+
+    def prompt(attempt: int) -> str:
+        request = DecisionRequest(env="pooltool", task_id="game-0", protocol=env.protocol,
+                                  observation=env.observation, attempt=attempt, seed=0, codec=env.codec)
+        return vla_prompt(request).text
+
+    env.reset(options={"task_id": "game-0"})
+    first = prompt(1)
+    assert env.codec.instructions.strip() in first and "Goal: pocket the 9-ball within 15 shots." in first
+    assert "Shot 1 of 15. Target (lowest ball on the table): 1." in first and "Pocketed so far: none." in first
+    assert "$" not in first and "This is shot 1 of 15." in first
+    env.step("Speed: Medium, Strikespot: Top Center Spin")  # the 1 goes down and the cue ball follows it
+    x, y = free_spot(PHYS, {"9": (W / 2, L / 4)}, (W / 2, L / 4))
+    second = prompt(2)
+    assert "Shot 2 of 15. Target (lowest ball on the table): 9." in second and "Pocketed so far: 1." in second
+    assert f"cue ({x:.3f}, {y:.3f})" in second and "This is shot 2 of 15." in second
