@@ -1,26 +1,27 @@
-"""Fidelity of the angrybirds simulator against Science Birds' reference data (../shared/reference/angrybirds).
+"""Fidelity of the angrybirds simulator against Science Birds' reference data (shared/reference/angrybirds).
 
 Prints, each with its reference: block/pig/bird masses vs objects.json; a red bird's free flight vs the launch law
 integrated as Box2D does (semi-implicit Euler, g·0.48, Δt 0.02) and vs the continuous parabola; the explosion law's
 Δv = P/(2 d m) and damage D/d on a pig; the shipped level files' declared object counts. Run:
-    python benchmarks/angrybirds_fidelity.py
+    python benchmarks/angrybirds_fidelity.py [--reference shared/reference/angrybirds]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 from pathlib import Path
+
+from icprl_core.testing import reference_path
 
 from icprl_envs_angrybirds.levels import Level, LevelObject, load_science_birds_file
 from icprl_envs_angrybirds.objects import catalog
 from icprl_envs_angrybirds.physics import World
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "angrybirds"
 
-
-def masses() -> None:
-    data = json.loads((REFERENCE / "objects.json").read_text())
+def masses(reference: Path) -> None:
+    data = json.loads((reference / "objects.json").read_text())
     worst = 0.0
     for name, entry in data["blocks"].items():
         derived = entry["derived_mass"]
@@ -72,8 +73,8 @@ def explosion() -> None:
           f"(law D/d = {law.damage / d:.4f})")
 
 
-def levels() -> None:
-    for path in sorted((REFERENCE / "levels").glob("*.xml")):
+def levels(reference: Path) -> None:
+    for path in sorted((reference / "levels").glob("*.xml")):
         level = load_science_birds_file(path)
         world = World(level)
         counts = {k: level.count(k) for k in ("Block", "Pig", "TNT", "Platform")}
@@ -82,8 +83,18 @@ def levels() -> None:
         print(f"{path.name}: birds {len(level.birds)}, declared {counts}, built {built}")
 
 
-if __name__ == "__main__":
-    masses()
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--reference", type=Path, default=reference_path("angrybirds", anchor=__file__),
+                        help="Science Birds' reference folder (objects.json, levels/)")
+    args = parser.parse_args()
+    if args.reference is None:
+        parser.error("no shared/reference/angrybirds found beside the repository: give --reference")
+    masses(args.reference)
     flight()
     explosion()
-    levels()
+    levels(args.reference)
+
+
+if __name__ == "__main__":
+    main()

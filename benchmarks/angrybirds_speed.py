@@ -1,4 +1,4 @@
-"""Shots simulated per second on one core, without rendering, over the 34 packaged levels (MOCK shots, seeded).
+"""Shots simulated per second on one core, without rendering, over the 34 test levels (MOCK shots, seeded).
 
 Baseline: the real game plays in real time (DeepPHY drives Angry Birds by screen clicks), i.e. one shot takes as many
 wall-clock seconds as it takes simulated seconds to settle; the script prints that rate next to ours. Run:
@@ -13,8 +13,8 @@ import time
 import numpy as np
 
 from icprl_envs_angrybirds.codec import AngryBirdsCodec
-from icprl_envs_angrybirds.levels import packaged_tasks
 from icprl_envs_angrybirds.physics import World
+from icprl_envs_angrybirds.tasks import packaged_tasks
 
 
 def main() -> None:

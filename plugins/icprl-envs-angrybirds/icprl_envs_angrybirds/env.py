@@ -1,13 +1,11 @@
 """`AngryBirdsEnv`: DeepPHY's Angry Birds protocol on the headless simulator — one attempt, one shot per step, as many
 steps as the level has birds; solved when every pig is gone; progress is the share of pigs destroyed.
 
-Plays the project's 34 levels (package data), or Science Birds / Phy-Q level files given as `level_files`.
+Plays the project's levels (package data: 34 `test`, generated `train`), or a user's `task_file` (Science Birds /
+Phy-Q level files, or a task set in the package's JSON format; see `tasks`).
 """
 
 from __future__ import annotations
-
-from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -15,10 +13,11 @@ from icprl_core.env import PhysicsEnv, StepOutcome, keyframe_indices
 from icprl_core.models import BenchmarkProtocol
 
 from icprl_envs_angrybirds.codec import AngryBirdsCodec, Shot
-from icprl_envs_angrybirds.levels import Level, load_science_birds_file, packaged_tasks
+from icprl_envs_angrybirds.levels import Level
 from icprl_envs_angrybirds.physics import ShotReport, World
 from icprl_envs_angrybirds.prompts import prompt_pieces
 from icprl_envs_angrybirds.render import IMAGE_SHAPE, annotate_world, render_world
+from icprl_envs_angrybirds.tasks import TaskFile, packaged_tasks, read_task_file
 
 
 def _protocol(max_birds: int) -> BenchmarkProtocol:
@@ -34,41 +33,30 @@ def _protocol(max_birds: int) -> BenchmarkProtocol:
 
 
 class AngryBirdsEnv(PhysicsEnv):
-    """The Angry-Birds-style environment. `protocol.max_steps_per_attempt` is the loaded level's number of birds."""
+    """The Angry-Birds-style environment. `protocol.max_steps_per_attempt` is the loaded level's number of birds
+    (before the first reset, the most birds of any level in the task set)."""
 
     codec = AngryBirdsCodec()
     image_shape = IMAGE_SHAPE
     default_split = "test"
-    protocol = _protocol(max(len(level.birds) for level in packaged_tasks().levels.values()))
 
-    def __init__(self, level_files: Sequence[str | Path] | str | None = None, life_quirk: bool = False,
+    def __init__(self, task_file: TaskFile | None = None, life_quirk: bool = False,
                  render_mode: str | None = "rgb_array", record_keyframes: bool = True) -> None:
-        if level_files is None:
-            tasks = packaged_tasks()
-            self._levels: dict[str, Level] = dict(tasks.levels)
-            self._splits = tasks.splits
-        else:
-            files = [level_files] if isinstance(level_files, (str, Path)) else list(level_files)
-            loaded = [load_science_birds_file(path) for path in files]
-            self._levels = {level.id: level for level in loaded}
-            self._splits = {"test": [level.id for level in loaded]}
         if not isinstance(life_quirk, bool):
             raise ValueError(f"life_quirk must be true or false, not {life_quirk!r}")
+        data = packaged_tasks() if task_file is None else read_task_file(task_file)
+        self._levels: dict[str, Level] = dict(data.levels)
+        self.tasks = data.index()
+        self.protocol = _protocol(max(len(level.birds) for level in self._levels.values()))
         self.life_quirk = life_quirk
         self.world: World | None = None
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
-
-    def task_ids(self, split: str = "test") -> list[str]:
-        if split not in self._splits:
-            raise ValueError(f"angrybirds has the splits {', '.join(self._splits)} (DeepPHY's levels are evaluation "
-                             f"only), not {split!r}")
-        return list(self._splits[split])
 
     def level(self, task_id: str) -> Level:
         return self._levels[task_id]
 
     def _load(self, task_id: str) -> None:
-        level = self._levels[task_id]  # KeyError for an unknown id
+        level = self._levels[task_id]
         self.world = World(level, life_quirk=self.life_quirk)
         if self.protocol.max_steps_per_attempt != len(level.birds):
             self.protocol = _protocol(len(level.birds))

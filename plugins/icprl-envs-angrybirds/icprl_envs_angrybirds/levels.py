@@ -1,4 +1,4 @@
-"""Levels: the validated level model, the Science Birds XML reader, and the project's packaged task set.
+"""Levels: the validated level model and the Science Birds XML reader (the task sets are in `tasks`).
 
 A level is untrusted input (a file someone hands us), so it is parsed without an XML parser's entity machinery, size-
 limited, and validated by pydantic before anything is built from it.
@@ -14,23 +14,18 @@ node-pairing loop would skip every second `<Bird>` if two had no whitespace betw
 
 from __future__ import annotations
 
-import gzip
-import json
 import math
 import re
-from functools import lru_cache
-from importlib import resources
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from icprl_envs_angrybirds.objects import BIRD_KINDS, MATERIALS, PIG_KINDS, catalog
 
 MAX_LEVEL_BYTES = 1_000_000
 MAX_OBJECTS = 400
 COORD_LIMIT = 200.0
-TASKS_FILE = "data/levels.json.gz"
 
 _TAG = re.compile(r"<\s*(/?)\s*([A-Za-z_][\w.-]*)((?:\s+[\w.:-]+\s*=\s*(?:\"[^\"]*\"|'[^']*'))*)\s*(/?)\s*>")
 _ATTR = re.compile(r"([\w.:-]+)\s*=\s*(?:\"([^\"]*)\"|'([^']*)')")
@@ -119,7 +114,7 @@ def parse_science_birds_xml(text: str, level_id: str) -> Level:
             for m in _TAG.finditer(text)]
     width, slingshot, camera_seen = 1, None, False
     birds: list[str] = []
-    objects: list[dict] = []
+    objects: list[LevelObject] = []
     section = None
     for closing, name, attrs in tags:
         if closing:
@@ -154,38 +149,38 @@ def parse_science_birds_xml(text: str, level_id: str) -> Level:
             elif name == "Platform":
                 obj["scale_x"] = _number(attrs, "scaleX", where, default=1.0)
                 obj["scale_y"] = _number(attrs, "scaleY", where, default=1.0)
-            objects.append(obj)
+            try:
+                objects.append(LevelObject(**obj))
+            except ValidationError as exc:
+                raise LevelError(f"{where}: {first_error(exc)}") from None
     if not camera_seen:
         raise LevelError("no <Camera> element (the game's loader requires one)")
     if slingshot is None:
         raise LevelError("no <Slingshot> element")
     try:
-        return Level(id=level_id, width=width, birds=tuple(birds), slingshot=slingshot,
-                     objects=tuple(LevelObject(**o) for o in objects))
-    except ValueError as exc:
-        raise LevelError(f"{level_id}: {exc}") from None
+        return Level(id=level_id, width=width, birds=tuple(birds), slingshot=slingshot, objects=tuple(objects))
+    except ValidationError as exc:
+        raise LevelError(f"{level_id}: {first_error(exc)}") from None
+
+
+def first_error(exc: ValidationError) -> str:
+    """pydantic's first complaint in one line, where it was and what was wrong (its own text spans lines)."""
+    error = exc.errors()[0]
+    where = ".".join(map(str, error["loc"]))
+    message = error["msg"].removeprefix("Value error, ")
+    return f"{where}: {message}" if where else message
 
 
 def load_science_birds_file(path: str | Path) -> Level:
+    """The level in a Science Birds file, its id the file's stem; a LevelError names the file."""
     path = Path(path)
-    if path.stat().st_size > MAX_LEVEL_BYTES:
-        raise LevelError(f"{path.name}: file too large")
-    return parse_science_birds_xml(path.read_text(encoding="utf-8", errors="replace"), path.stem)
-
-
-class TaskSet(BaseModel):
-    """The packaged task set: levels by id, the split orders, and a recorded solution per level."""
-
-    model_config = ConfigDict(frozen=True)
-
-    levels: dict[str, Level]
-    splits: dict[str, list[str]]
-    solutions: dict[str, list[dict]]
-    mock_estimate: dict[str, float] = Field(default_factory=dict)
-
-
-@lru_cache(maxsize=1)
-def packaged_tasks() -> TaskSet:
-    """The project's 34 levels (built by `python -m icprl_envs_angrybirds.build_tasks`)."""
-    raw = resources.files("icprl_envs_angrybirds").joinpath(TASKS_FILE).read_bytes()
-    return TaskSet.model_validate(json.loads(gzip.decompress(raw)))
+    try:
+        if path.stat().st_size > MAX_LEVEL_BYTES:
+            raise LevelError(f"more than {MAX_LEVEL_BYTES} bytes")
+        return parse_science_birds_xml(path.read_text(encoding="utf-8", errors="replace"), path.stem)
+    except FileNotFoundError:
+        raise LevelError(f"level file {path} does not exist") from None
+    except OSError as exc:
+        raise LevelError(f"level file {path}: cannot be read ({exc.strerror or exc})") from None
+    except LevelError as exc:
+        raise LevelError(f"level file {path}: {exc}") from None

@@ -2,12 +2,15 @@ from pathlib import Path
 
 import pytest
 
-REFERENCE = Path(__file__).resolve().parents[4] / "shared" / "reference" / "angrybirds"
+from icprl_core.testing import reference_path
 
 
 @pytest.fixture(scope="session")
 def reference_levels() -> list[Path]:
-    paths = sorted((REFERENCE / "levels").glob("*.xml"))
-    if not paths:  # the reference folder sits beside the repository (shared/), not inside the distribution
-        pytest.skip(f"Science Birds reference levels not found under {REFERENCE}")
+    """Science Birds' own level files (shared/reference/angrybirds/levels, beside the repository)."""
+    folder = reference_path("angrybirds", "levels", anchor=__file__)
+    paths = sorted(folder.glob("*.xml")) if folder else []
+    if not paths:
+        pytest.skip("Science Birds reference levels not found (shared/reference/angrybirds/levels or "
+                    "$ICPRL_REFERENCE)")
     return paths
