@@ -1,6 +1,8 @@
-"""Build the project's 34 levels (two sets, 21 + 13, as DeepPHY) into `data/levels.json.gz`. Deterministic and seeded:
+"""Build the project's 34 test levels (two sets, 21 + 13, as DeepPHY) and its train levels into `data/levels.json.gz`.
+Deterministic and seeded:
 
     python -m icprl_envs_angrybirds.build_tasks [--candidates 60] [--cache build/angrybirds_candidates.jsonl]
+    python -m icprl_envs_angrybirds.build_tasks --train-only    # the train levels again, the test levels kept
 
 1. Candidate levels are drawn from seeds: one to three structures (pigs in the open, on platforms, in huts, on
    towers, behind walls, next to TNT) of wood, ice or stone, and a bird queue (set 1: red, yellow, blue; set 2: all
@@ -11,22 +13,28 @@
 3. Per set, levels are picked to follow a ladder of falling MOCK success (rising difficulty) whose mean is near the
    paper's MOCK 17.6 %. Levels no MOCK rollout cleared are given to the solver (`solver.solve`); a level the solver
    cannot clear, or that a no-op clears, is never picked. The chosen levels are ordered easy to hard.
+4. The train split (DeepPHY's levels are evaluation only, so it has none of its own): the same families from other
+   seeds (`TRAIN_SEED_BASE`), per set the first `TRAIN[set]` candidates that a no-op does not clear, that differ from
+   every test level, and that the solver clears; each solution is confirmed by replay. Ids `train-1-01`, ...,
+   interleaved over the sets like the test split.
 """
 
 from __future__ import annotations
 
 import argparse
 import gzip
+import itertools
 import json
 from pathlib import Path
 
 import numpy as np
 
 from icprl_envs_angrybirds.codec import AngryBirdsCodec, Shot
-from icprl_envs_angrybirds.levels import TASKS_FILE, Level, LevelObject
+from icprl_envs_angrybirds.levels import Level, LevelObject
 from icprl_envs_angrybirds.objects import catalog
 from icprl_envs_angrybirds.physics import World
 from icprl_envs_angrybirds.solver import solve, solves
+from icprl_envs_angrybirds.tasks import TASKS_FILE
 
 SETS = {"1": 21, "2": 13}
 BIRDS_BY_SET = {"1": ("BirdRed", "BirdRed", "BirdYellow", "BirdBlue"),
@@ -40,6 +48,8 @@ FIELD = (0.0, 7.6)  # x range of structure centres
 MIN_SEPARATION = 1.9
 SEED_BASE = {"1": 10_000, "2": 20_000}
 SOLVER_CALLS = 2
+TRAIN = {"1": 18, "2": 12}
+TRAIN_SEED_BASE = {"1": 30_000, "2": 40_000}  # test candidates come from SEED_BASE on, far below
 
 
 class Scene:
@@ -234,9 +244,47 @@ def build(candidates: int, cache: Path, out: Path) -> dict:
             estimate[level_id] = r["mock"]
             ids_by_set[set_name].append(level_id)
     splits = {"test": interleave(ids_by_set), **{f"set{k}": v for k, v in ids_by_set.items()}}
-    data = {"levels": levels, "splits": splits, "solutions": solutions, "mock_estimate": estimate}
-    out.write_bytes(gzip.compress(json.dumps(data, sort_keys=True).encode(), mtime=0))
+    data = with_train({"levels": levels, "splits": splits, "solutions": solutions, "mock_estimate": estimate})
+    _write(out, data)
     return data
+
+
+def with_train(data: dict) -> dict:
+    """The task set with its train split generated anew (any earlier train levels replaced; the rest untouched)."""
+    old = set(data["splits"].get("train", ()))
+    parts = {key: {k: v for k, v in data[key].items() if k not in old}
+             for key in ("levels", "solutions", "mock_estimate")}
+    taken = {_content(Level.model_validate(level)) for level in parts["levels"].values()}
+    ids_by_set: dict[str, list[str]] = {}
+    for set_name, n in TRAIN.items():
+        ids = ids_by_set[set_name] = []
+        for seed in itertools.count(TRAIN_SEED_BASE[set_name]):
+            if len(ids) == n:
+                break
+            level = candidate(set_name, seed)
+            if _content(level) in taken or noop_clears(level):
+                continue
+            shots = solve(level)
+            if shots is None:
+                continue
+            level_id = f"train-{set_name}-{len(ids) + 1:02d}"
+            level = level.model_copy(update={"id": level_id})
+            if not solves(level, shots):
+                raise RuntimeError(f"{level_id}: the solver's solution does not replay")
+            parts["levels"][level_id] = level.model_dump(mode="json")
+            parts["solutions"][level_id] = [s.model_dump() for s in shots]
+            parts["mock_estimate"][level_id] = mock_rollouts(level, seed)[0]
+            ids.append(level_id)
+    return {**parts, "splits": {**data["splits"], "train": interleave(ids_by_set)}}
+
+
+def _content(level: Level) -> str:
+    """A level's objects and birds, whatever its id: equal for the same level."""
+    return json.dumps(level.model_dump(mode="json", exclude={"id"}), sort_keys=True)
+
+
+def _write(out: Path, data: dict) -> None:
+    out.write_bytes(gzip.compress(json.dumps(data, sort_keys=True).encode(), mtime=0))
 
 
 def main() -> None:
@@ -244,11 +292,20 @@ def main() -> None:
     parser.add_argument("--candidates", type=int, default=60, help="candidate seeds per set")
     parser.add_argument("--cache", type=Path, default=Path("build/angrybirds_candidates.jsonl"))
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / TASKS_FILE)
+    parser.add_argument("--train-only", action="store_true",
+                        help="generate only the train levels into --out, keeping its test levels as they are")
     args = parser.parse_args()
-    data = build(args.candidates, args.cache, args.out)
-    mean = float(np.mean(list(data["mock_estimate"].values())))
-    print(f"wrote {len(data['levels'])} levels to {args.out}; estimated MOCK success {mean:.3f}")
-    for level_id in data["splits"]["test"]:
+    if args.train_only:
+        data = with_train(json.loads(gzip.decompress(args.out.read_bytes())))
+        _write(args.out, data)
+    else:
+        data = build(args.candidates, args.cache, args.out)
+    for split in ("test", "train"):
+        ids = data["splits"][split]
+        mean = float(np.mean([data["mock_estimate"][level_id] for level_id in ids]))
+        print(f"{split}: {len(ids)} levels, estimated MOCK success {mean:.3f}")
+    print(f"wrote {len(data['levels'])} levels to {args.out}")
+    for level_id in (*data["splits"]["test"], *data["splits"]["train"]):
         print(level_id, f"{data['mock_estimate'][level_id]:.3f}", len(data["levels"][level_id]["birds"]), "birds",
               len(data["solutions"][level_id]), "shots in the solution")
 

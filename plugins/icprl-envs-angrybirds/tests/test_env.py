@@ -1,15 +1,22 @@
 """The gymnasium env: DeepPHY protocol, observations, keyframes, snapshots, packaged levels and their solutions."""
 
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 import icprl_core
+from icprl_core.models import DecisionRequest
+from icprl_core.prompting import vla_prompt
+from icprl_core.tasks import UnknownSplit, UnknownTask
+from icprl_core.testing import check_env_plugin
 from icprl_envs_angrybirds import GYM_ID
 from icprl_envs_angrybirds.env import AngryBirdsEnv
-from icprl_envs_angrybirds.levels import packaged_tasks
 from icprl_envs_angrybirds.render import IMAGE_SHAPE
+from icprl_envs_angrybirds.tasks import packaged_tasks
 
 
 @pytest.fixture(scope="module")
@@ -26,42 +33,78 @@ def test_registered_names():
     assert isinstance(gymnasium.make(GYM_ID, render_mode="rgb_array").unwrapped, AngryBirdsEnv)
 
 
-def test_task_set_has_34_levels_in_two_sets(env):
+def test_conforms_to_the_env_contract():
+    report = check_env_plugin("angrybirds", tasks=20)
+    assert any(check.endswith("[train train-1-01]") for check in report.checks)
+
+
+def test_import_reads_no_levels():
+    code = ("import icprl_envs_angrybirds.env\nfrom icprl_envs_angrybirds.tasks import packaged_tasks\n"
+            "print(packaged_tasks.cache_info().currsize)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "0"
+
+
+def test_task_set_has_34_test_levels_in_two_sets(env):
     test = env.task_ids("test")
     assert len(test) == len(set(test)) == 34
     assert len(env.task_ids("set1")) == 21 and len(env.task_ids("set2")) == 13
     assert test[:4] == ["1-01", "2-01", "1-02", "2-02"]
-    with pytest.raises(ValueError, match="splits"):
-        env.task_ids("train")
-    with pytest.raises(KeyError):
+    assert env.tasks.splits == ("set1", "set2", "test", "train")
+    with pytest.raises(UnknownSplit, match="angrybirds has no split 'nope'; its splits: set1, set2, test, train"):
+        env.task_ids("nope")
+    with pytest.raises(UnknownTask, match="'9-99'"):
         env.reset(options={"task_id": "9-99"})
+
+
+def test_train_split_is_generated_levels_apart_from_the_test_levels(env):
+    tasks = packaged_tasks()
+    train = env.task_ids("train")
+    assert len(train) >= 24 and train[:4] == ["train-1-01", "train-2-01", "train-1-02", "train-2-02"]
+    assert not set(train) & set(env.task_ids("test"))
+    test_scenes = {tasks.levels[t].model_copy(update={"id": ""}) for t in env.task_ids("test")}
+    assert not any(tasks.levels[t].model_copy(update={"id": ""}) in test_scenes for t in train)
+    assert all(env.solutions(t) for t in train)
 
 
 def test_protocol_follows_the_level(env):
     tasks = packaged_tasks()
-    assert AngryBirdsEnv.protocol.max_steps_per_attempt == max(len(lv.birds) for lv in tasks.levels.values())
+    fresh = AngryBirdsEnv(record_keyframes=False)
+    assert fresh.protocol.max_steps_per_attempt == max(len(lv.birds) for lv in tasks.levels.values())
     assert env.protocol.max_attempts == 1 and env.protocol.horizon == "multi_step"
     assert env.protocol.default_strategy == "perturbation"
-    for task_id in ("1-01", "2-13"):
+    for task_id in ("1-01", "2-13", "train-1-01"):
         env.reset(options={"task_id": task_id})
-        assert env.protocol.max_steps_per_attempt == len(tasks.levels[task_id].birds)
+        birds = len(tasks.levels[task_id].birds)
+        assert env.protocol.max_steps_per_attempt == birds
+        request = DecisionRequest(env="angrybirds", task_id=task_id, protocol=env.protocol,
+                                  observation=env.observation, attempt=1, seed=0, codec=env.codec)
+        assert f"at most {birds} shots (one per bird)" in vla_prompt(request).text
 
 
-def test_every_level_is_solved_by_its_recorded_solution_and_not_by_doing_nothing(env):
+def test_every_level_is_solved_by_its_recorded_play_and_not_by_doing_nothing(env):
     tasks = packaged_tasks()
-    for task_id in env.task_ids("test"):
+    for task_id in [*env.task_ids("test"), *env.task_ids("train")]:
         level = tasks.levels[task_id]
-        solution = tasks.solutions[task_id]
-        assert 1 <= len(solution) <= len(level.birds)
+        [play] = env.solutions(task_id)
+        assert 1 <= len(play) <= len(level.birds)
+        assert [env.codec.format(env.codec.parse(text)) for text in play] == list(play)
+        assert [env.codec.parse(text) for text in play] == list(tasks.solutions[task_id])
         env.reset(options={"task_id": task_id})
-        for shot in solution:
-            _, reward, terminated, truncated, info = env.step(shot)  # the JSON form
+        for text in play:
+            _, reward, terminated, truncated, info = env.step(text)
             assert info["valid"]
         assert reward == 1.0 and terminated and info["solved"] and info["progress"] == 1.0, task_id
         env.reset(options={"task_id": task_id})
         for _ in level.birds:
             _, reward, terminated, truncated, info = env.step("pass")
         assert not info["solved"] and reward == 0.0 and (terminated or truncated), task_id
+
+
+def test_test_solutions_are_the_published_ones(env):
+    assert env.solutions("1-01") == [("[shoot(angle=78, power=0.64)]", "[shoot(angle=59, power=0.85)]")]
+    with pytest.raises(UnknownTask):
+        env.solutions("9-99")
 
 
 def test_invalid_action_uses_the_bird_and_says_why():
@@ -98,8 +141,9 @@ def test_snapshot_restore_is_exact():
 
 
 def test_plays_science_birds_level_files(reference_levels):
-    env = AngryBirdsEnv(level_files=reference_levels, record_keyframes=False)
-    assert env.task_ids() == [p.stem for p in reference_levels]
+    env = AngryBirdsEnv(task_file=reference_levels, record_keyframes=False)
+    assert env.task_ids() == [p.stem for p in reference_levels] and env.tasks.splits == ("test",)
+    assert env.solutions("level-2") == []
     env.reset(options={"task_id": "level-2"})
     assert env.protocol.max_steps_per_attempt == 4
     steps = 0
@@ -108,6 +152,8 @@ def test_plays_science_birds_level_files(reference_levels):
         _, _, terminated, truncated, info = env.step("[shoot(angle=50, power=1.0)]")
         done, steps = terminated or truncated, steps + 1
     assert steps <= 4 and 0.0 <= info["progress"] <= 1.0
+    one = AngryBirdsEnv(task_file=str(reference_levels[0]), record_keyframes=False)
+    assert one.task_ids() == [reference_levels[0].stem]
 
 
 def test_options_are_validated():
