@@ -63,6 +63,12 @@ def validate(config: BenchConfig) -> None:
     reg.get("executors", config.executor)
 
 
+def needs(config: BenchConfig) -> dict[str, list[str]]:
+    """The components a run's work needs on every machine that plays it (`Executor.prepare`)."""
+    return {"environments": list(config.envs), "policies": [config.agent.policy],
+            "world_models": [config.agent.world_model] if config.agent.world_model else []}
+
+
 def plan_jobs(config: BenchConfig) -> list[EpisodeJob]:
     """Every episode of the run, in a fixed order: run, env, task."""
     task_lists = {}
@@ -160,6 +166,8 @@ def run_bench(
     results = ResultsFile(out / EPISODES)
     try:
         executor = registry().build("executors", config.executor, workers=config.workers, **config.executor_options)
+        if hasattr(executor, "prepare"):
+            executor.prepare(needs(config))
     except (RegistryError, ValueError) as exc:
         raise BenchError(str(exc)) from None
     work = functools.partial(run_batch, config.agent)

@@ -253,13 +253,15 @@ def report(dirs, out) -> None:
 @click.option("--cap", type=click.IntRange(min=1), default=16, show_default=True, help="Most solving actions per task.")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--annotator", default="template", show_default=True)
+@click.option("--no-frames", is_flag=True, help="Keep no post-action keyframes (the paper's 'w/o 5 Frames' ablation).")
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--executor", default="local", show_default=True)
 @click.option("--executor-option", "executor_opts", multiple=True, help="KEY=VALUE for the executor's factory.")
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 @click.option("--out", type=click.Path(path_type=Path), required=True)
 @click.option("--resume", is_flag=True, help="Continue the dataset in --out (same configuration), skipping finished tasks.")
-def curate(envs, split, tasks, cap, seed, annotator, workers, executor, executor_opts, env_opts, out, resume) -> None:
+def curate(envs, split, tasks, cap, seed, annotator, no_frames, workers, executor, executor_opts, env_opts, out,
+           resume) -> None:
     """Curate a balanced world-model dataset (solving and diverse failing actions, keyframes, annotations)."""
     from rich.console import Console
     from rich.progress import Progress
@@ -267,7 +269,7 @@ def curate(envs, split, tasks, cap, seed, annotator, workers, executor, executor
     from icprl_core.curate import CurateConfig, curate as run_curate
 
     config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, seed=seed, annotator=annotator,
-                          env_options=env_options(env_opts, list(envs)))
+                          frames=not no_frames, env_options=env_options(env_opts, list(envs)))
     progress = Progress(console=Console(stderr=True))
     bar = progress.add_task("curating", total=None)
 

@@ -18,7 +18,7 @@ Dataset format `icprl-wm-v1` (a folder):
 - `examples.jsonl`: one example per line: `id`, `env`, `task_id`, `action_text`, `label` (1 solved, 0 failed),
   `progress`, `events` (the simulator's sentences), `annotation` (the annotator's text), `observation_text`,
   `initial` and `annotated` (PNG paths of the task's initial images, relative to the folder) and `frames` (the 5
-  keyframe PNG paths).
+  keyframe PNG paths; empty in a dataset curated with `frames: false`, the paper's "w/o 5 Frames" ablation).
 - `done.jsonl`: one line per finished task (`env`, `task_id`, `examples`), what `--resume` skips.
 - `images/<env>/<task>/...png`.
 """
@@ -58,6 +58,7 @@ class CurateConfig(BaseModel):
     cap: int = Field(default=16, ge=1, description="at most this many solving actions per task (and as many failures)")
     seed: int = 0
     annotator: str = "template"
+    frames: bool = Field(default=True, description="keep the 5 post-action keyframes (False: the w/o-frames ablation)")
     env_options: dict[str, dict[str, Any]] = Field(default_factory=dict)
 
 
@@ -146,7 +147,7 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str, out: Path) ->
     initial = env.observation
     Image.fromarray(initial.image).save(out / folder / "initial.png")
     Image.fromarray(initial.annotated).save(out / folder / "annotated.png")
-    env.record_keyframes = True
+    env.record_keyframes = config.frames
     examples = []
     for i, text in enumerate(solutions + failures):
         info = _simulate(env, task_id, text)
@@ -201,10 +202,11 @@ def _open_dataset(config: CurateConfig, out: Path, resume: bool) -> None:
         if not resume:
             raise CurateError(f"{out} already holds a dataset: pass --resume to continue it, or another --out")
         try:
-            saved = json.loads(manifest.read_text())
+            saved = CurateConfig.model_validate({k: v for k, v in json.loads(manifest.read_text()).items()
+                                                 if k != "format"}).model_dump()
         except (OSError, ValueError) as exc:
-            raise CurateError(f"{manifest}: unreadable ({exc})") from None
-        changed = sorted(k for k in wanted if saved.get(k) != wanted[k])
+            raise CurateError(f"{manifest}: unreadable ({str(exc).splitlines()[0]})") from None
+        changed = sorted(k for k, v in config.model_dump().items() if saved.get(k) != v)
         if changed:
             raise CurateError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
         return
@@ -232,6 +234,8 @@ def curate(
     counts = {"tasks": 0, "positives": 0, "negatives": 0}
     total = len(jobs)
     runner = reg.build("executors", executor, workers=workers, **(executor_options or {}))
+    if hasattr(runner, "prepare"):
+        runner.prepare({"environments": list(config.envs), "annotators": [config.annotator]})
     try:
         for results in runner.run(functools.partial(curate_batch, config, out), [[job] for job in jobs]):
             for env_name, task_id, examples in results:

@@ -131,7 +131,12 @@ EpisodeBatchFn = Callable[[list[EpisodeJob]], list[EpisodeRecord]]
 
 @runtime_checkable
 class Executor(Protocol):
-    """Where episodes run. Yields records as batches finish, in any order."""
+    """Where episodes run. Yields records as batches finish, in any order.
+
+    Built with `workers=W` and the user's `--executor-option`s. Optional: `prepare(needs)` is called before `run` with
+    the components the work needs (`{"environments": [...], "policies": [...], "world_models": [...]}`), so that an
+    executor spanning machines can refuse, in one ValueError line, a node that cannot run them.
+    """
 
     def run(self, work: EpisodeBatchFn, batches: Iterable[list[EpisodeJob]]) -> Iterator[list[EpisodeRecord]]: ...
 

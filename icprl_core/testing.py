@@ -94,6 +94,7 @@ def check_env_plugin(
         env, name = name_or_env, getattr(getattr(name_or_env, "protocol", None), "name", type(name_or_env).__name__)
     report = ConformanceReport(name)
     _run(report, "gymnasium check_env", lambda: _gymnasium(check_env, env))
+    env.record_keyframes = False  # the checks below compare outcomes, not frames
     _run(report, "splits", lambda: _splits(env, name, splits))
     chosen = list(splits) if splits is not None else list(env.tasks.splits)
     if isinstance(name_or_env, str):

@@ -75,3 +75,12 @@ def test_curate_runs_on_every_env_train_split(env, tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("2 tasks: ")
     assert len((out / "done.jsonl").read_text().splitlines()) == 2
+
+
+def test_no_frames_keeps_no_keyframes(plugin_venv: PluginVenv, tmp_path):
+    out = tmp_path / "data"
+    plugin_venv.icprl("curate", "--env", "toss", "--split", "all", "--cap", "1", "--no-frames", "--out", str(out),
+                      check=True)
+    examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    assert examples and all(e["frames"] == [] for e in examples)
+    assert not list(out.glob("images/*/*/*_k*.png")) and json.loads((out / "manifest.json").read_text())["frames"] is False
