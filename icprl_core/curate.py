@@ -6,11 +6,11 @@ enumeration), capped; F = as many failing actions, each sampled uniformly and ke
 chosen action is ≥ ε; each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept, and
 an annotator writes its text (grounding, chain reaction, label).
 
-The label of an action is the outcome of the attempt it begins when nothing else is done: in a multi-step env
-(Kinetix, Angry Birds, Cut the Rope) the attempt's remaining steps are no-op windows (the empty answer: the world
-runs on as if the model had said nothing), so p_succ is "this decision alone solves the task from here"; in a one-step
-env and where each step is an attempt (Pooltool), the step's own outcome. The keyframes are those of the action's
-own step.
+The label of an action is the outcome of the attempt it begins when the action is kept: in a multi-step env
+(Kinetix, Angry Birds, Cut the Rope) every remaining step of the attempt repeats it (Kinetix holds the controls, Angry
+Birds fires the same shot with the next bird, and where a repeat is not valid, a cut rope say, the world runs on as if
+nothing were done), so p_succ is "this action, kept, solves the task from here"; in a one-step env and where each step
+is an attempt (Pooltool), the step's own outcome. The keyframes are those of the action's own step.
 
 Dataset format `icprl-wm-v1` (a folder):
 - `manifest.json`: format and the configuration (envs, split, tasks, cap, seed, annotator, env options);
@@ -88,7 +88,7 @@ def _simulate(env: Any, task_id: str, text: str) -> dict[str, Any]:
     solved = info["solved"]
     if env.protocol.max_steps_per_attempt > 1:
         while not (terminated or truncated or solved):
-            _, terminated, truncated, rest = act(env, "")  # a no-op window
+            _, terminated, truncated, rest = act(env, text)  # the action kept (module docstring)
             solved = rest["solved"]
     return {**info, "solved": bool(solved)}
 
