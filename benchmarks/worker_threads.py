@@ -46,8 +46,8 @@ def main() -> None:
 
     base_s, base = timed(plain)
     local_s, local = timed(lambda: LocalExecutor(args.workers).run(work, batches(jobs, args.batch_size)))
-    same = sorted(r.model_dump_json(exclude={"duration_s"}) for r in base) == sorted(
-        r.model_dump_json(exclude={"duration_s"}) for r in local)
+    same = sorted(r.model_dump_json(exclude={"timing"}) for r in base) == sorted(
+        r.model_dump_json(exclude={"timing"}) for r in local)
     cores = os.cpu_count() or 1
     print(f"{args.env}, {len(jobs)} episodes, {args.workers} workers on {cores} cores, MOCK + {args.world_model}")
     print(f"  baseline, plain spawn pool (library default threads): {len(jobs) / base_s:.3f} episodes/s")

@@ -164,6 +164,15 @@ def run_bench(
         counts[r.env][0] += 1
         counts[r.env][1] += int(r.solved)
     results = ResultsFile(out / EPISODES)
+    began = time.monotonic()
+    finished_at: dict[str, float] = {}
+
+    def summary() -> dict[str, Any]:
+        summaries = summarize(records)
+        for env, seconds in finished_at.items():
+            summaries[env].timing["wall_s"] = seconds
+        return summaries
+
     try:
         executor = registry().build("executors", config.executor, workers=config.workers, **config.executor_options)
         if hasattr(executor, "prepare"):
@@ -179,13 +188,14 @@ def run_bench(
             for r in batch_records:
                 counts[r.env][0] += 1
                 counts[r.env][1] += int(r.solved)
+                finished_at[r.env] = time.monotonic() - began
                 if on_progress:
                     on_progress(r, {env: tuple(c) for env, c in counts.items()})
             if time.monotonic() - last_summary > SUMMARY_EVERY_S:
-                write_summary(out, summarize(records))
+                write_summary(out, summary())
                 last_summary = time.monotonic()
     finally:
         executor.close()
         if records:
-            write_summary(out, summarize(records))
+            write_summary(out, summary())
     return json.loads((out / "summary.json").read_text()) if records else {}

@@ -36,7 +36,7 @@ import numpy as np
 from PIL import Image
 from pydantic import BaseModel, Field
 
-from icprl_core.env import act
+from icprl_core.env import act, start
 from icprl_core.plugins import registry
 from icprl_core.results import atomic_write
 from icprl_core.seeds import derive_seed
@@ -83,7 +83,7 @@ def _safe(name: str) -> str:
 
 def _simulate(env: Any, task_id: str, text: str) -> dict[str, Any]:
     """The info of the action's step from the task's initial state, `solved` set by the label (module docstring)."""
-    env.reset(options={"task_id": task_id})
+    start(env, task_id)
     _, terminated, truncated, info = act(env, text)
     solved = info["solved"]
     if env.protocol.max_steps_per_attempt > 1:
@@ -136,14 +136,14 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str, out: Path) ->
     env = registry().make_environment(env_name, **config.env_options.get(env_name, {}))
     annotator = registry().build("annotators", config.annotator)
     rng = np.random.default_rng(derive_seed("curate", config.seed, env_name, task_id))
-    env.reset(options={"task_id": task_id})  # some envs fit their codec to the task (the number of blocks, say)
+    start(env, task_id)  # some envs fit their codec to the task (the number of blocks, say)
     solutions = solving_actions(env, task_id, config.cap, rng)
     if not solutions:
         return []
     failures = failing_actions(env, task_id, solutions, rng)
     folder = Path("images") / _safe(env_name) / _safe(task_id)
     (out / folder).mkdir(parents=True, exist_ok=True)
-    env.reset(options={"task_id": task_id})
+    start(env, task_id)
     initial = env.observation
     Image.fromarray(initial.image).save(out / folder / "initial.png")
     Image.fromarray(initial.annotated).save(out / folder / "annotated.png")

@@ -49,6 +49,13 @@ class ReplaySnapshot:
     done: bool
 
 
+def start(env: Any, task_id: str, seed: int | None = None) -> dict[str, Any]:
+    """Reset an env to a task, skipping the observation where the env can (PhysicsEnv.begin); returns the info."""
+    if hasattr(env, "begin"):
+        return env.begin(task_id, seed)
+    return env.reset(seed=seed, options={"task_id": task_id})[1]
+
+
 def act(env: Any, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
     """(reward, terminated, truncated, info) of a step, skipping the observation where the env can (PhysicsEnv.act)."""
     if hasattr(env, "act"):
@@ -139,15 +146,23 @@ class PhysicsEnv(gymnasium.Env):
         if task_id is None:
             ids = self.task_ids(self.default_split)
             task_id = ids[int(self.np_random.integers(len(ids)))]
-        if str(task_id) not in self.tasks:
-            raise UnknownTask.of(self.protocol.name, str(task_id), self.tasks)
-        self._load(str(task_id))
-        self.task_id = str(task_id)
+        info = self.begin(str(task_id))
+        return self._gym_observation(), info
+
+    def begin(self, task_id: str, seed: int | None = None) -> dict[str, Any]:
+        """`reset` to a task without building the gymnasium observation (no rendering): what the runner, curation
+        and replays use, since they read `observation` only when a model looks at it."""
+        if seed is not None:
+            super().reset(seed=seed)
+        if task_id not in self.tasks:
+            raise UnknownTask.of(self.protocol.name, task_id, self.tasks)
+        self._load(task_id)
+        self.task_id = task_id
         self._actions = []
         self._steps = 0
         self._done = False
         self._observation = None
-        return self._gym_observation(), {"task_id": self.task_id, "progress": self._progress()}
+        return {"task_id": self.task_id, "progress": self._progress()}
 
     def step(self, action: Any):
         reward, terminated, truncated, info = self.act(action)

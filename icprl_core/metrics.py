@@ -15,6 +15,9 @@ from typing import Any
 from pydantic import BaseModel
 
 
+TIMES = ("worker_s", "simulate_s", "render_s", "model_s")
+
+
 class EnvSummary(BaseModel):
     policy: str
     world_model: str | None
@@ -26,6 +29,9 @@ class EnvSummary(BaseModel):
     avg_attempts: float | None
     auccess: float | None
     errors: int = 0
+    timing: dict[str, float] = {}
+    """Seconds summed over the episodes (`models.Timing`: worker, simulate, render, model) and, from `icprl bench`,
+    `wall_s`: the invocation's elapsed time until the env's last episode finished."""
 
 
 def success_rate_at(records: Sequence[Any], max_attempts: int) -> list[float]:
@@ -75,6 +81,7 @@ def summarize_env(records: Sequence[Any]) -> EnvSummary:
         avg_attempts=average_attempts(records),
         auccess=auccess([rates[str(k)] for k in range(1, max_attempts + 1)]),
         errors=sum(1 for r in records if r.error),
+        timing={key: sum(getattr(r.timing, key) for r in records) for key in TIMES},
     )
 
 

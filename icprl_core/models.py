@@ -177,6 +177,20 @@ class EpisodeJob(BaseModel):
     attempts: int | None = None
 
 
+class Timing(BaseModel):
+    """Where an episode's time went, in seconds (what the same seed does not reproduce; compare records without it).
+
+    `simulate_s`: resets and steps in the simulator (keyframes drawn by a step included); `render_s`: observations
+    drawn for a model; `model_s`: its share of the batched policy and world-model calls; `worker_s`: its share of its
+    batch's time in the worker; `episode_s`: from its first reset to its end (episodes of a batch run in lockstep)."""
+
+    episode_s: float = 0.0
+    simulate_s: float = 0.0
+    render_s: float = 0.0
+    model_s: float = 0.0
+    worker_s: float = 0.0
+
+
 class EpisodeRecord(BaseModel):
     """One finished episode, one line of `episodes.jsonl`."""
 
@@ -191,5 +205,5 @@ class EpisodeRecord(BaseModel):
     attempts_used: int
     max_attempts: int
     attempts: list[AttemptRecord]
-    duration_s: float = 0.0
+    timing: Timing = Field(default_factory=Timing)
     error: str | None = None

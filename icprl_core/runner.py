@@ -10,12 +10,13 @@ from __future__ import annotations
 import time
 import traceback
 from collections import defaultdict
-from collections.abc import Generator
+from collections.abc import Generator, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
-from icprl_core.env import act
+from icprl_core.env import act, start
 from icprl_core.agent import Agent, ModelCall, PolicyCall
 from icprl_core.models import (
     AgentConfig,
@@ -26,6 +27,7 @@ from icprl_core.models import (
     HistoryEntry,
     Observation,
     StepRecord,
+    Timing,
 )
 from icprl_core.plugins import registry
 from icprl_core.seeds import derive_seed
@@ -55,9 +57,12 @@ def play_episode(
     history_images: int = 3,
     with_observation: bool = True,
 ) -> EpisodeGen:
-    """Play one episode of up to K attempts; yields model calls, returns the record."""
+    """Play one episode of up to K attempts; yields model calls, returns the record (its `timing` without the model
+    calls, which `drive` adds)."""
     started = time.perf_counter()
-    env.reset(seed=job.seed, options={"task_id": job.task_id})
+    timing = Timing()
+    with timed(timing, "simulate_s"):
+        start(env, job.task_id, job.seed)
     protocol = env.protocol  # read after the reset: an env may fit it to the task (Angry Birds: a step per bird)
     max_attempts = min(job.attempts or protocol.max_attempts, protocol.max_attempts)
     history: list[HistoryEntry] = []
@@ -65,17 +70,22 @@ def play_episode(
     game_over = False
     for k in range(1, max_attempts + 1):
         if k > 1 and protocol.resets_between_attempts:
-            env.reset(seed=job.seed, options={"task_id": job.task_id})
+            with timed(timing, "simulate_s"):
+                start(env, job.task_id, job.seed)
         steps: list[StepRecord] = []
         searches: list[dict[str, Any]] = []
         keyframes: list[Any] = []
         info: dict[str, Any] = {}
         for s in range(protocol.max_steps_per_attempt):
+            observation = _BLANK
+            if with_observation:
+                with timed(timing, "render_s"):
+                    observation = env.observation
             request = DecisionRequest(
                 env=job.env,
                 task_id=job.task_id,
                 protocol=protocol,
-                observation=env.observation if with_observation else _BLANK,
+                observation=observation,
                 attempt=k,
                 steps=list(steps),
                 history=list(history),
@@ -84,7 +94,8 @@ def play_episode(
                 simulator=env,
             )
             decision = yield from agent.decide(request)
-            _, terminated, truncated, info = act(env, decision.text)
+            with timed(timing, "simulate_s"):
+                _, terminated, truncated, info = act(env, decision.text)
             steps.append(
                 StepRecord(
                     action_text=info["action_text"],
@@ -128,7 +139,18 @@ def play_episode(
         for i in range(max(0, len(history) - history_images)):
             if history[i].keyframes:  # keyframes of the last few attempts only; copies, as requests hold the old ones
                 history[i] = history[i].model_copy(update={"keyframes": []})
-    return episode_record(job, names, max_attempts, attempts, duration_s=time.perf_counter() - started)
+    timing.episode_s = time.perf_counter() - started
+    return episode_record(job, names, max_attempts, attempts, timing=timing)
+
+
+@contextmanager
+def timed(timing: Timing, field: str) -> Iterator[None]:
+    """Add the block's wall time to one field of `timing`."""
+    began = time.perf_counter()
+    try:
+        yield
+    finally:
+        setattr(timing, field, getattr(timing, field) + time.perf_counter() - began)
 
 
 def episode_record(
@@ -158,12 +180,14 @@ def drive(episodes: list[EpisodeGen], policy: Any, world_model: Any | None) -> l
     """Advance episodes in lockstep, batching their calls; an episode that raises is returned as its exception."""
     results: list[EpisodeRecord | BaseException | None] = [None] * len(episodes)
     pending: dict[int, Any] = {}
+    model_s = [0.0] * len(episodes)  # each episode's share of the batched calls it was part of
 
     def advance(i: int, reply: Any) -> None:
         try:
             pending[i] = episodes[i].send(reply)
         except StopIteration as stop:
             results[i] = stop.value
+            results[i].timing.model_s = model_s[i]
         except Exception as exc:  # one episode's failure must not lose the others
             exc.add_note(traceback.format_exc(limit=6))
             results[i] = exc
@@ -182,7 +206,7 @@ def drive(episodes: list[EpisodeGen], policy: Any, world_model: Any | None) -> l
                 model.append(i)
         replies: dict[int, Any] = {}
         for n, ids in by_n.items():
-            _answer(ids, lambda: policy.propose([pending_now[i].request for i in ids], n), replies, results)
+            _answer(ids, lambda: policy.propose([pending_now[i].request for i in ids], n), replies, results, model_s)
         if model:
             sizes = [len(pending_now[i].queries) for i in model]
             flat = [q for i in model for q in pending_now[i].queries]
@@ -195,13 +219,14 @@ def drive(episodes: list[EpisodeGen], policy: Any, world_model: Any | None) -> l
                     at += size
                 return out
 
-            _answer(model, predict, replies, results)
+            _answer(model, predict, replies, results, model_s)
         for i, reply in replies.items():
             advance(i, reply)
     return results  # type: ignore[return-value]
 
 
-def _answer(ids: list[int], call: Any, replies: dict[int, Any], results: list[Any]) -> None:
+def _answer(ids: list[int], call: Any, replies: dict[int, Any], results: list[Any], model_s: list[float]) -> None:
+    began = time.perf_counter()
     try:
         answers = call()
         if len(answers) != len(ids):
@@ -210,6 +235,9 @@ def _answer(ids: list[int], call: Any, replies: dict[int, Any], results: list[An
         for i in ids:
             results[i] = exc
         return
+    finally:
+        for i in ids:
+            model_s[i] += (time.perf_counter() - began) / len(ids)
     replies.update(zip(ids, answers))
 
 
@@ -269,6 +297,7 @@ def components(config: AgentConfig) -> Components:
 
 def run_batch(config: AgentConfig, jobs: list[EpisodeJob]) -> list[EpisodeRecord]:
     """Play a batch of episodes in lockstep (what an executor runs in a worker). Failures become error records."""
+    began = time.perf_counter()
     parts = components(config)
     by_env: dict[str, list[EpisodeJob]] = defaultdict(list)
     for job in jobs:
@@ -286,4 +315,6 @@ def run_batch(config: AgentConfig, jobs: list[EpisodeJob]) -> list[EpisodeRecord
             limit = min(job.attempts or max_attempts, max_attempts)
             result = episode_record(job, names, limit, [], error=f"{type(result).__name__}: {result}")
         records.append(result)
+    for record in records:
+        record.timing.worker_s = (time.perf_counter() - began) / len(records)
     return records

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
-from icprl_core.env import act
+from icprl_core.env import act, start
 from icprl_core.plugins import registry
 from icprl_core.results import EPISODES, ResultsFile
 
@@ -18,7 +18,7 @@ GIF_FRAME_MS = 400
 def render_task_png(env_name: str, task_id: str | None, split: str, annotated: bool, options: dict, out: Path) -> Path:
     env = registry().make_environment(env_name, **options)
     task_id = task_id or env.task_ids(split)[0]
-    env.reset(options={"task_id": task_id})
+    start(env, task_id)
     obs = env.observation
     Image.fromarray(obs.annotated if annotated else obs.image).save(out, format="PNG")
     return out
@@ -38,12 +38,12 @@ def render_attempt_gif(
         raise ValueError(f"episode {record.task_id} has attempts 1..{len(record.attempts)}, not {attempt}")
     env = registry().make_environment(env_name, **options)
     env.record_keyframes = True
-    env.reset(seed=record.seed, options={"task_id": record.task_id})
+    start(env, record.task_id, record.seed)
     protocol = env.protocol  # after the reset, as the runner reads it
     frames: list[np.ndarray] = []
     for past in record.attempts[:attempt]:
         if past.index > 1 and protocol.resets_between_attempts:
-            env.reset(seed=record.seed, options={"task_id": record.task_id})
+            start(env, record.task_id, record.seed)
         texts = [s.action_text for s in past.steps] if past.steps else [past.action_text]
         for text in texts:
             before = env.observation.image

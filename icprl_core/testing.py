@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from icprl_core.env import act
+from icprl_core.env import act, start
 from icprl_core.models import BenchmarkProtocol, DecisionRequest, WorldModelQuery
 from icprl_core.prompting import unfilled_placeholders, vla_prompt, wm_prompt
 from icprl_core.protocols import InvalidAction
@@ -234,7 +234,7 @@ def _prompts(env, name: str, task_id: str) -> None:
 
 
 def _codec(env, name: str, task_id: str) -> None:
-    env.reset(seed=0, options={"task_id": task_id})
+    start(env, task_id, 0)
     codec = env.codec
     rng = np.random.default_rng(1)
     for _ in range(SAMPLES_PER_TASK):
@@ -256,7 +256,7 @@ def _codec(env, name: str, task_id: str) -> None:
 
 
 def _mock(env, name: str, task_id: str) -> None:
-    env.reset(seed=0, options={"task_id": task_id})
+    start(env, task_id, 0)
     rng = np.random.default_rng(2)
     invalid = 0
     for _ in range(MOCK_SAMPLES):
@@ -275,11 +275,11 @@ def _mock(env, name: str, task_id: str) -> None:
 def _replay(env, name: str, task_id: str) -> None:
     """The same seed and actions give the same outcome; snapshot/restore puts the world back exactly."""
     rng = np.random.default_rng(3)
-    env.reset(seed=7, options={"task_id": task_id})
+    start(env, task_id, 7)
     texts = [env.codec.format(env.codec.sample(rng)) for _ in range(2)]
 
     def play(first_only: bool = False) -> list[tuple]:
-        env.reset(seed=7, options={"task_id": task_id})
+        start(env, task_id, 7)
         outcomes = []
         for text in texts[:1] if first_only else texts:
             _, terminated, truncated, info = act(env, text)
@@ -291,7 +291,7 @@ def _replay(env, name: str, task_id: str) -> None:
     first, second = play(), play()
     if first != second:
         _fail(f"the same seed and actions gave two outcomes: {first[0]} vs {second[0]}")
-    env.reset(seed=7, options={"task_id": task_id})
+    start(env, task_id, 7)
     snapshot = env.snapshot()
     before = _outcome(act(env, texts[0])[3])
     env.restore(snapshot)
@@ -306,7 +306,7 @@ def _outcome(info: dict[str, Any]) -> tuple:
 
 def _solutions(env, name: str, task_id: str) -> None:
     for play in env.solutions(task_id):
-        env.reset(seed=0, options={"task_id": task_id})
+        start(env, task_id, 0)
         solved = False
         for text in play:
             _, terminated, truncated, info = act(env, text)
@@ -325,7 +325,7 @@ def _task_checks(env, name: str):
 
 
 def _hostile(env, task_id: str, marker: Path) -> None:
-    env.reset(seed=0, options={"task_id": task_id})
+    start(env, task_id, 0)
     for label, text in hostile_answers(marker):
         started = time.perf_counter()
         try:
@@ -342,7 +342,7 @@ def _hostile(env, task_id: str, marker: Path) -> None:
         if marker.exists():
             _fail(f"{label}: the answer was executed")
     # the env's own step must refuse them too, and carry on
-    env.reset(seed=0, options={"task_id": task_id})
+    start(env, task_id, 0)
     info = act(env, hostile_answers(marker)[0][1])[3]
     if info["valid"]:
         _fail("the env's step accepted python code as an action")

@@ -1,6 +1,7 @@
 """`icprl bench` as a user runs it: outputs, resume after SIGKILL, workers, config errors, report and show."""
 
 import json
+import re
 import os
 import pathlib
 import signal
@@ -33,7 +34,7 @@ def start_bench(venv, args, **popen):
 
 def test_outputs_follow_the_schema(plugin_venv: PluginVenv, tmp_path):
     out = tmp_path / "run"
-    plugin_venv.icprl("bench", "--env", "toss", "--runs", "2", "--out", str(out), check=True)
+    done = plugin_venv.icprl("bench", "--env", "toss", "--runs", "2", "--out", str(out), check=True)
     lines = episodes(out)
     assert len(lines) == 12
     required = {"env", "task_id", "run", "seed", "policy", "world_model", "strategy", "solved", "attempts_used", "attempts"}
@@ -44,6 +45,12 @@ def test_outputs_follow_the_schema(plugin_venv: PluginVenv, tmp_path):
     assert set(s["success_rate_at"]) == {"1", "2", "3", "4", "5"}
     assert all(0.0 <= v <= 1.0 for v in s["success_rate_at"].values())
     assert "toss Att. 5" in (out / "summary.md").read_text()
+    timing = s["timing"]  # where the time went, summed over the episodes' records
+    assert set(timing) == {"wall_s", "worker_s", "simulate_s", "render_s", "model_s"}
+    assert timing["worker_s"] >= timing["simulate_s"] + timing["model_s"] > 0 and timing["render_s"] == 0  # MOCK
+    assert abs(timing["simulate_s"] - sum(e["timing"]["simulate_s"] for e in lines)) < 1e-6
+    assert re.search(r"^time: [\d.]+ s wall, [\d.]+ s in workers: simulate \d+%, render 0%, model calls \d+%, other",
+                     done.stdout, re.M)
     assert (out / "success_vs_attempts.png").read_bytes()[:4] == b"\x89PNG"
 
 
@@ -129,7 +136,7 @@ def test_same_seed_same_records_whatever_the_workers(plugin_venv: PluginVenv, tm
         out = tmp_path / f"w{workers}"
         plugin_venv.icprl("bench", "--env", "toss", "--env-option", "mode=steps", "--runs", "2", "--seed", "7",
                           "--batch-size", "2", "--workers", str(workers), "--out", str(out), check=True)
-        runs[workers] = sorted((json.dumps({k: v for k, v in e.items() if k != "duration_s"}, sort_keys=True)
+        runs[workers] = sorted((json.dumps({k: v for k, v in e.items() if k != "timing"}, sort_keys=True)
                                 for e in episodes(out)))
     assert runs[1] == runs[2] and len(runs[1]) == 12
 

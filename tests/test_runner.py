@@ -110,7 +110,7 @@ def test_lockstep_batches_policy_calls_across_episodes_and_results_do_not_depend
     together = drive([play_episode(TossEnv(), j, Agent(), names) for j in jobs], policy, None)
     assert policy.calls[0] == 3
     alone = [drive([play_episode(TossEnv(), j, Agent(), names)], MockPolicy(), None)[0] for j in jobs]
-    strip = lambda r: r.model_dump(exclude={"duration_s"})  # noqa: E731
+    strip = lambda r: r.model_dump(exclude={"timing"})  # noqa: E731
     assert [strip(r) for r in together] == [strip(r) for r in alone]
 
 
@@ -192,3 +192,31 @@ def test_mock_invalid_share_and_determinism():
     assert 0.4 < share < 0.6
     assert texts == MockPolicy(invalid_share=0.5).propose([request], 400)[0]
     assert np.all([t.startswith("Angle") for t in MockPolicy().propose([request], 50)[0]])
+
+
+class CountingToss(TossEnv):
+    """Counts every frame drawn (observations and keyframes alike)."""
+
+    frames = 0
+
+    def _draw(self, upto=None):
+        CountingToss.frames += 1
+        return super()._draw(upto)
+
+
+def test_a_mock_run_draws_no_frame_and_a_policy_that_looks_gets_every_image():
+    CountingToss.frames = 0
+    parts = Components(AgentConfig(policy="mock"))
+    env = CountingToss()
+    env.record_keyframes = parts.needs_images  # as Components.take_envs sets it: False for MOCK
+    job = EpisodeJob(env="toss", task_id="toss-01", run=0, seed=3)
+    record = drive([play_episode(env, job, Agent(), NAMES, with_observation=parts.needs_images)], MockPolicy(), None)[0]
+    assert record.attempts_used == 5 and CountingToss.frames == 0
+    looking = Scripted([])
+    env = CountingToss()
+    record = drive([play_episode(env, job, Agent(), NAMES, history_images=2)], looking, None)[0]
+    assert CountingToss.frames > 0
+    for request in looking.requests:  # every decision: the scene drawn, and the last two attempts' keyframes
+        assert request.observation.image.shape == (48, 96, 3) and request.observation.image.any()
+        assert [len(h.keyframes) for h in request.history][-2:] == [5] * min(2, len(request.history))
+    assert len(looking.requests) == record.attempts_used

@@ -36,7 +36,7 @@ def _bench(model, out, *extra: str) -> list[dict]:
     assert result.returncode == 0, result.stderr[-2000:]
     records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     for record in records:
-        record.pop("duration_s")
+        record.pop("timing")
     return sorted(records, key=lambda r: (r["env"], r["task_id"], r["run"]))
 
 
