@@ -192,7 +192,7 @@ def run_bench(
                 if on_progress:
                     on_progress(r, {env: tuple(c) for env, c in counts.items()})
             if time.monotonic() - last_summary > SUMMARY_EVERY_S:
-                write_summary(out, summary())
+                write_summary(out, summary(), plot=False)
                 last_summary = time.monotonic()
     finally:
         executor.close()

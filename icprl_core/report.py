@@ -34,11 +34,14 @@ def agent_label(summary: EnvSummary | dict[str, Any]) -> str:
     return label
 
 
-def write_summary(out: Path, summaries: dict[str, EnvSummary]) -> None:
+def write_summary(out: Path, summaries: dict[str, EnvSummary], plot: bool = True) -> None:
+    """summary.json and summary.md, and the plot unless `plot` is false (the run's interim summaries: drawing it is
+    the slow part)."""
     data = {env: s.model_dump() for env, s in summaries.items()}
     atomic_write(out / SUMMARY_JSON, json.dumps(data, indent=2) + "\n")
     atomic_write(out / SUMMARY_MD, markdown_table([data]))
-    atomic_write(out / PLOT, plot_png([data]))
+    if plot:
+        atomic_write(out / PLOT, plot_png([data]))
 
 
 def load_summary(directory: Path) -> dict[str, Any]:
