@@ -11,12 +11,15 @@ import base64
 import binascii
 import io
 import re
+import struct
 from typing import Any
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from icprl_core.prompting import Prompt, PromptImage
+
+from icprl_models_openai.limits import image_size
 
 _LABEL = re.compile(r"^Image (\d+): (.*)\.$", re.DOTALL)
 _DATA_URL = re.compile(r"^data:image/[a-zA-Z0-9.+-]+;base64,(.*)$", re.DOTALL)
@@ -52,27 +55,49 @@ def to_messages(prompt: Prompt, encoded: dict[int, str] | None = None) -> list[d
     return messages
 
 
-def decode_image(url: str) -> np.ndarray:
-    """The RGB pixels of a base64 data URL; remote URLs are refused (the server fetches nothing)."""
+def decode_image(url: str, max_pixels: int = MAX_IMAGE_PIXELS, budget: int | None = None) -> np.ndarray:
+    """The RGB pixels of a base64 data URL; remote URLs are refused (the server fetches nothing). The pixel size is
+    read from the image's header and checked before anything is decoded, so a decompression bomb (a few KB of PNG
+    that would decode to gigabytes) costs nothing. `budget`: the pixels left of the request's limit."""
     match = _DATA_URL.match(url)
     if not match:
         raise MessageError(f"image_url must be a base64 data URL (data:image/...;base64,...), got {url[:40]!r}")
     try:
         raw = base64.b64decode(match.group(1), validate=True)
-        with Image.open(io.BytesIO(raw)) as image:
-            if image.width * image.height > MAX_IMAGE_PIXELS:
-                raise MessageError(f"image of {image.width}x{image.height} pixels is larger than allowed")
+    except (binascii.Error, ValueError) as exc:
+        raise MessageError(f"image_url does not hold valid base64: {exc}") from None
+    try:
+        kind, width, height = image_size(raw)
+    except (ValueError, struct.error) as exc:
+        raise MessageError(f"image_url does not hold a readable image: {exc}") from None
+    _check_pixels(kind, width, height, max_pixels, budget)
+    try:
+        with Image.open(io.BytesIO(raw), formats=[kind]) as image:
+            _check_pixels(kind, image.width, image.height, max_pixels, budget)  # what PIL will decode, if it differs
             return np.asarray(image.convert("RGB"))
     except MessageError:
         raise
-    except (binascii.Error, UnidentifiedImageError, OSError, ValueError, SyntaxError) as exc:  # PIL's ways to fail
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, EOFError, Image.DecompressionBombError,
+            struct.error) as exc:  # PIL's ways to fail
         raise MessageError(f"image_url does not hold a readable image: {exc}") from None
 
 
-def from_messages(messages: list[dict[str, Any]]) -> Prompt:
+def _check_pixels(kind: str, width: int, height: int, max_pixels: int, budget: int | None) -> None:
+    if width * height > max_pixels:
+        raise MessageError(f"a {kind} image of {width}x{height} pixels is over the limit of {max_pixels} pixels "
+                           "(--max-image-pixels)")
+    if budget is not None and width * height > budget:
+        raise MessageError(f"a {kind} image of {width}x{height} pixels is over the {max(budget, 0)} pixels left of "
+                           "the request's limit (--max-request-pixels)")
+
+
+def from_messages(messages: list[dict[str, Any]], max_pixels: int = MAX_IMAGE_PIXELS,
+                  max_total_pixels: int | None = None) -> Prompt:
     """The prompt that chat messages describe: system messages make the system text, user messages the text and the
     images. An image's label is the `Image i: label.` text part right before it, as `to_messages` writes it. Every
-    image is marked `keep`: the sender already chose which to send, and the receiver must not drop any."""
+    image is marked `keep`: the sender already chose which to send, and the receiver must not drop any. `max_pixels`
+    limits each image and `max_total_pixels` all of them together, both checked from each image's header before it
+    is decoded."""
     system: list[str] = []
     texts: list[str] = []
     images: list[PromptImage] = []
@@ -83,7 +108,7 @@ def from_messages(messages: list[dict[str, Any]]) -> Prompt:
         if role == "system":
             system.append(_plain_text(content))
         elif role == "user":
-            _read_user_parts(content, texts, images)
+            _read_user_parts(content, texts, images, max_pixels, max_total_pixels)
         else:
             raise MessageError(f"only system and user messages are supported, got role {role!r}")
     if not texts and not images:
@@ -99,7 +124,8 @@ def _plain_text(content: Any) -> str:
     raise MessageError("a system message must be text")
 
 
-def _read_user_parts(content: Any, texts: list[str], images: list[PromptImage]) -> None:
+def _read_user_parts(content: Any, texts: list[str], images: list[PromptImage], max_pixels: int,
+                     max_total_pixels: int | None) -> None:
     if isinstance(content, str):
         texts.append(content)
         return
@@ -122,7 +148,10 @@ def _read_user_parts(content: Any, texts: list[str], images: list[PromptImage]) 
                 raise MessageError("an image_url part needs image_url.url")
             match = _LABEL.match(pending) if pending is not None else None
             label = match.group(2) if match else f"image {len(images) + 1}"
-            images.append(PromptImage(label=label, pixels=decode_image(url), keep=True))  # the sender chose it
+            used = sum(image.pixels.shape[0] * image.pixels.shape[1] for image in images)
+            left = None if max_total_pixels is None else max_total_pixels - used
+            pixels = decode_image(url, max_pixels, left)
+            images.append(PromptImage(label=label, pixels=pixels, keep=True))  # the sender chose it
             pending = None
         else:
             raise MessageError(f"unsupported content part type {kind!r} (text and image_url are)")

@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import httpx
@@ -86,7 +87,7 @@ def test_episodes_run_to_the_end_through_a_server_that_fails_and_rate_limits(tin
                             policy, None)
         full = {"policy": "mock", "world_model": "openai", "strategy": type(strategy).__name__}
         one_attempt = [job.model_copy(update={"attempts": 1}) for job in jobs]
-        searched = drive([play_episode(TossEnv(), job, Agent(strategy, config, uses_world_model=True), full,
+        searched = drive([play_episode(TossEnv(), job, Agent(strategy, config), full,
                                        history_images=1) for job in one_attempt], MockPolicy(), world_model)
     finally:
         proxy.stop()
@@ -117,6 +118,27 @@ def test_a_seeded_request_gets_the_same_answers_alone_and_batched(tiny_model_pat
             batched = list(pool.map(lambda a: ask(*a), asked))
         assert server.batcher.batches[-1] == 3  # the three were generated together
         assert batched[1] == alone and len(set(alone)) > 1
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def test_a_generation_over_its_time_budget_is_cut_with_finish_reason_length(tiny_model_path):
+    from icprl_models_hf.chat import ChatModel
+
+    from icprl_models_openai.limits import Limits
+
+    server = ChatServer(ChatModel(tiny_model_path), "tiny-qwen", 0, max_new_tokens=20_000,
+                        limits=Limits(max_request_s=0.3, max_request_tokens=20_000))
+    threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
+    try:
+        body = {"model": "tiny-qwen", "messages": [{"role": "user", "content": "Angle?"}], "max_tokens": 20_000,
+                "temperature": 0.0}
+        start = time.perf_counter()
+        reply = httpx.post(server.url + "/chat/completions", json=body, timeout=120)
+        assert time.perf_counter() - start < 2.0 and reply.status_code == 200
+        assert reply.json()["choices"][0]["finish_reason"] == "length"
+        assert server.batcher.model.model.generation_config.max_time is None  # restored for other callers
     finally:
         server.shutdown()
         server.server_close()

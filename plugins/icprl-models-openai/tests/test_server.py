@@ -147,4 +147,4 @@ def test_an_image_too_large_to_decode_is_refused_before_it_is_allocated(served):
     server, model = served()
     body = {"model": "tiny", "messages": [{"role": "user", "content": [{"type": "image_url", "image_url": {"url": url}}]}]}
     reply = httpx.post(server.url + "/chat/completions", json=body, timeout=30)
-    assert reply.status_code == 400 and "larger than allowed" in reply.json()["error"]["message"] and not model.calls
+    assert reply.status_code == 400 and "over the limit" in reply.json()["error"]["message"] and not model.calls
