@@ -52,7 +52,7 @@ def main() -> None:
     print(f"queries/s, one per call (baseline): {single:.1f}")
     print(f"queries/s, batches of 64:          {batched:.1f}  ({batched / single:.1f}x)")
 
-    agent = Agent(PerturbationStrategy(), SearchConfig(samples=32, budget=32, neighbors=12), uses_world_model=True)
+    agent = Agent(PerturbationStrategy(), SearchConfig(samples=32, budget=32, neighbors=12))
     names = {"policy": "mock", "world_model": "torch", "strategy": "perturbation"}
     decisions, started = 0, time.perf_counter()
     for seed in range(10):

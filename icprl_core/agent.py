@@ -14,7 +14,7 @@ import numpy as np
 
 from icprl_core.models import DecisionRequest, Prediction, SearchConfig, WorldModelQuery
 from icprl_core.protocols import InvalidAction, ScoringStrategy
-from icprl_core.search import candidates_from_samples, puct_search
+from icprl_core.search import candidates_from_samples, puct_steps
 from icprl_core.seeds import derive_seed
 
 
@@ -47,22 +47,16 @@ def canonical(codec: Any, text: str) -> str | None:
         return None
 
 
-class _NeedScore(Exception):
-    def __init__(self, index: int, k: int) -> None:
-        self.index, self.k = index, k
-
-
 @dataclass
 class Agent:
     """Composes a policy with an optional world model and scoring strategy (the paper's "Policy Only" and "Full")."""
 
-    strategy: ScoringStrategy | None = None
+    strategy: ScoringStrategy | None = None  # None: policy only
     config: SearchConfig = field(default_factory=SearchConfig)
-    uses_world_model: bool = False
     world_model_uses_temperature: bool = True  # False: queries that differ only in temperature are one query
 
     def decide(self, request: DecisionRequest) -> DecisionGen:
-        if not self.uses_world_model:
+        if self.strategy is None:
             samples = yield PolicyCall(request, 1)
             return Decision(samples[0])
         samples = yield PolicyCall(request, self.config.samples)
@@ -76,7 +70,6 @@ class Agent:
             return Decision(samples[0], {"stop": "no_valid_sample", "samples": len(samples)})
         actions = [codec.parse(text) for text in found.actions]
         plans: dict[tuple[int, int], list[tuple[str, float]]] = {}
-        scores: dict[tuple[int, int], tuple[float, float]] = {}
         cache: dict[tuple[str, float], float] = {}
         failures: list[tuple[str, float]] = []  # unusable world-model replies (scored neutrally by the backend)
 
@@ -86,22 +79,17 @@ class Agent:
                 plans[(i, k)] = strategy.queries(codec, actions[i], config, rng)
             return plans[(i, k)]
 
-        def score(i: int, k: int) -> tuple[float, float]:
-            if (i, k) not in scores:
-                raise _NeedScore(i, k)
-            return scores[(i, k)]
-
-        # The first scoring of every candidate goes to the world model in one batch (candidates and neighbors together).
+        # The first scoring of every candidate goes to the world model in one batch (candidates and neighbors together);
+        # a candidate scored again (stochastic strategies draw new queries) is asked when the search wants it.
         yield from self._fetch(request, [q for i in range(len(actions)) for q in plan(i, 0)], cache, failures)
-        for i in range(len(actions)):
-            scores[(i, 0)] = self._combine(plan(i, 0), cache)
-        while True:
-            try:
-                result = puct_search(found.prior, score, config.budget, config.c_puct)
-                break
-            except _NeedScore as need:  # a candidate scored again (stochastic strategies draw new queries)
-                yield from self._fetch(request, plan(need.index, need.k), cache, failures)
-                scores[(need.index, need.k)] = self._combine(plan(need.index, need.k), cache)
+        steps = puct_steps(found.prior, config.budget, config.c_puct)
+        try:
+            i, k = next(steps)
+            while True:
+                yield from self._fetch(request, plan(i, k), cache, failures)
+                i, k = steps.send(self._combine(plan(i, k), cache))
+        except StopIteration as done:
+            result = done.value
         return Decision(
             found.actions[result.chosen],
             {

@@ -25,6 +25,7 @@ KEYFRAMES = 5
 TEXT_CHARSET = string.printable  # gymnasium's Text space defaults to alphanumerics only
 MAX_TEXT = 8192
 _PRINTABLE = frozenset(TEXT_CHARSET)
+BLANK_IMAGE = np.zeros((1, 1, 3), np.uint8)
 
 
 @dataclass
@@ -61,6 +62,25 @@ def act(env: Any, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
     if hasattr(env, "act"):
         return env.act(action)
     return env.step(action)[1:]
+
+
+class Simulator:
+    """What a world model may do with the live env of a decision (the oracle does): try an action from the current
+    state and get its step's info, the world then put back. Policies and world models see data and this, never the
+    env itself."""
+
+    def __init__(self, env: Any) -> None:
+        self._env = env
+
+    def outcome(self, action_text: str) -> dict[str, Any]:
+        env = self._env
+        snapshot, keep = env.snapshot(), env.record_keyframes
+        env.record_keyframes = False
+        try:
+            return act(env, action_text)[3]
+        finally:
+            env.restore(snapshot)
+            env.record_keyframes = keep
 
 
 def keyframe_indices(total: int, n: int = KEYFRAMES) -> list[int]:
@@ -223,6 +243,12 @@ class PhysicsEnv(gymnasium.Env):
             raw = self._render_raw()
             self._observation = Observation(image=raw, annotated=self._render_annotated(raw), text=self._state_text())
         return self._observation
+
+    @property
+    def text_observation(self) -> Observation:
+        """The observation with blank images, drawing nothing: what a model that declares `uses_images = False`
+        gets."""
+        return Observation(image=BLANK_IMAGE, annotated=BLANK_IMAGE, text=self._state_text())
 
     def snapshot(self) -> Any:
         return ReplaySnapshot(self.task_id or "", tuple(self._actions), self._steps, self._done)

@@ -58,6 +58,7 @@ class Observation(BaseModel):
 class StepRecord(BaseModel):
     """One action inside an attempt, as the results file keeps it."""
 
+    decision_id: str = ""
     action_text: str
     valid: bool
     error: str | None = None
@@ -98,8 +99,10 @@ class HistoryEntry(BaseModel):
 class DecisionRequest(BaseModel):
     """Everything a policy may use to choose the next action of one episode.
 
-    `codec` is the env's ActionCodec and `simulator` the live env; the latter is there only for oracles (the simulator
-    world model) and is never serialized.
+    `decision_id` names the decision in the run (env, task, run, attempt, step; the record's `StepRecord` carries it
+    too), so that a trainer can find a rollout's turns without recomputing the runner's seeds. `codec` is the env's
+    ActionCodec and `simulator` an `icprl_core.env.Simulator` handle on the live env, there only for oracles (the
+    simulator world model); neither is serialized.
     """
 
     model_config = ConfigDict(arbitrary_types_allowed=True)
@@ -112,6 +115,7 @@ class DecisionRequest(BaseModel):
     steps: list[StepRecord] = Field(default_factory=list)
     history: list[HistoryEntry] = Field(default_factory=list)
     seed: int
+    decision_id: str = ""
     codec: Any = Field(default=None, exclude=True)
     simulator: Any = Field(default=None, exclude=True)
 

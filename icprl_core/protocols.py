@@ -104,7 +104,8 @@ class Policy(Protocol):
 class WorldModel(Protocol):
     """Batch-first: p_succ and a natural-language prediction for each (observation, action, temperature).
 
-    Optional class attributes: `uses_images = False` (the runner skips rendering for it) and `uses_temperature = False`
+    Optional class attributes: `uses_images = False` (the runner draws nothing for it: observations carry the text
+    state and blank images, and no keyframes are drawn) and `uses_temperature = False`
     (its answer does not depend on the temperature, so the agent asks each action once per decision).
     """
 

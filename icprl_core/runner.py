@@ -14,9 +14,7 @@ from collections.abc import Generator, Iterator
 from contextlib import contextmanager
 from typing import Any
 
-import numpy as np
-
-from icprl_core.env import act, start
+from icprl_core.env import BLANK_IMAGE, Simulator, act, start
 from icprl_core.agent import Agent, ModelCall, PolicyCall
 from icprl_core.models import (
     AgentConfig,
@@ -77,10 +75,8 @@ def play_episode(
         keyframes: list[Any] = []
         info: dict[str, Any] = {}
         for s in range(protocol.max_steps_per_attempt):
-            observation = _BLANK
-            if with_observation:
-                with timed(timing, "render_s"):
-                    observation = env.observation
+            with timed(timing, "render_s"):
+                observation = env.observation if with_observation else text_only(env)
             request = DecisionRequest(
                 env=job.env,
                 task_id=job.task_id,
@@ -90,14 +86,16 @@ def play_episode(
                 steps=list(steps),
                 history=list(history),
                 seed=derive_seed(job.seed, "decision", k, s),
+                decision_id=decision_id(job, k, s),
                 codec=env.codec,
-                simulator=env,
+                simulator=Simulator(env),
             )
             decision = yield from agent.decide(request)
             with timed(timing, "simulate_s"):
                 _, terminated, truncated, info = act(env, decision.text)
             steps.append(
                 StepRecord(
+                    decision_id=request.decision_id,
                     action_text=info["action_text"],
                     valid=info["valid"],
                     error=info["error"],
@@ -143,6 +141,11 @@ def play_episode(
     return episode_record(job, names, max_attempts, attempts, timing=timing)
 
 
+def decision_id(job: EpisodeJob, attempt: int, step: int) -> str:
+    """The decision's name in a run: unique over envs, tasks, runs, attempts and steps."""
+    return f"{job.env}/{job.task_id}/run{job.run}/attempt{attempt}/step{step + 1}"
+
+
 @contextmanager
 def timed(timing: Timing, field: str) -> Iterator[None]:
     """Add the block's wall time to one field of `timing`."""
@@ -172,8 +175,12 @@ def episode_record(
     )
 
 
-# Policies and world models that declare `uses_images = False` (MOCK, oracle) get this instead of a rendered frame.
-_BLANK = Observation(image=np.zeros((1, 1, 3), np.uint8), annotated=np.zeros((1, 1, 3), np.uint8), text="")
+def text_only(env: Any) -> Observation:
+    """The observation for models that declare `uses_images = False` (MOCK, the oracle): the text state, blank images,
+    nothing drawn (an env that is not a PhysicsEnv may have to draw)."""
+    if hasattr(env, "text_observation"):
+        return env.text_observation
+    return env.observation.model_copy(update={"image": BLANK_IMAGE, "annotated": BLANK_IMAGE, "initial": None})
 
 
 def drive(episodes: list[EpisodeGen], policy: Any, world_model: Any | None) -> list[EpisodeRecord | BaseException]:
@@ -266,7 +273,7 @@ class Components:
             return Agent(config=self.config.search), None
         if name not in self.strategies:
             self.strategies[name] = registry().build("scoring_strategies", name)
-        agent = Agent(self.strategies[name], self.config.search, uses_world_model=True,
+        agent = Agent(self.strategies[name], self.config.search,
                       world_model_uses_temperature=getattr(self.world_model, "uses_temperature", True))
         return agent, name
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from dataclasses import dataclass, field
 
 SAME_PICK_STOP = 3
@@ -59,13 +59,12 @@ def puct_select(q: Sequence[float], n: Sequence[int], prior: Sequence[float], c_
     return best
 
 
-def puct_search(
-    prior: Sequence[float],
-    score: Callable[[int, int], tuple[float, float]],
-    budget: int,
-    c_puct: float,
-) -> SearchResult:
-    """Run the search. `score(i, k)` returns (v, μ_p) for the k-th scoring (k = 0, 1, ...) of candidate i."""
+PuctSteps = Generator[tuple[int, int], tuple[float, float], SearchResult]
+
+
+def puct_steps(prior: Sequence[float], budget: int, c_puct: float) -> PuctSteps:
+    """The search as the paper gives it, one loop: yields `(i, k)`, the k-th scoring (k = 0, 1, ...) of candidate i,
+    and is sent back its `(v, μ_p)`; returns the result. The caller decides how scores are computed (and batched)."""
     if not prior:
         raise ValueError("puct_search needs at least one candidate")
     q = [0.0] * len(prior)
@@ -79,7 +78,7 @@ def puct_search(
         if same >= SAME_PICK_STOP:
             result.stop = "same_pick"
             break
-        v, mu_p = score(pick, n[pick])
+        v, mu_p = yield pick, n[pick]
         q[pick] = (q[pick] * n[pick] + v) / (n[pick] + 1)
         n[pick] += 1
         if mu_p > SUCCESS_STOP:
@@ -88,3 +87,19 @@ def puct_search(
     scored = [i for i in range(len(prior)) if n[i] > 0]
     result.chosen = max(scored, key=lambda i: (q[i], -i)) if scored else 0
     return result
+
+
+def puct_search(
+    prior: Sequence[float],
+    score: Callable[[int, int], tuple[float, float]],
+    budget: int,
+    c_puct: float,
+) -> SearchResult:
+    """Run the search with a score function: `score(i, k)` returns (v, μ_p) for the k-th scoring of candidate i."""
+    steps = puct_steps(prior, budget, c_puct)
+    try:
+        need = next(steps)
+        while True:
+            need = steps.send(score(*need))
+    except StopIteration as done:
+        return done.value

@@ -8,6 +8,7 @@ from icprl_core.builtins.mock import MockPolicy
 from icprl_core.builtins.oracle import OracleWorldModel
 from icprl_core.builtins.scoring import LCBStrategy, PerturbationStrategy
 from icprl_core.models import AgentConfig, EpisodeJob, SearchConfig
+from icprl_core.env import Simulator
 from icprl_core.runner import Components, drive, play_episode
 
 NAMES = {"policy": "scripted", "world_model": None, "strategy": None}
@@ -140,7 +141,7 @@ class CountingOracle(OracleWorldModel):
 
 def test_search_batches_first_scores_and_never_repeats_a_query():
     wm = CountingOracle()
-    agent = Agent(PerturbationStrategy(), SearchConfig(samples=16, budget=8), uses_world_model=True)
+    agent = Agent(PerturbationStrategy(), SearchConfig(samples=16, budget=8))
     record = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=wm)
     assert len(wm.texts) == len(set(wm.texts))
     assert wm.batches[0] > 1  # candidates and their neighbors in one call
@@ -148,17 +149,46 @@ def test_search_batches_first_scores_and_never_repeats_a_query():
     assert search["stop"] in {"budget", "same_pick", "success"} and search["candidates"] >= 1
 
 
+class CountingMock(MockPolicy):
+    def __init__(self):
+        super().__init__()
+        self.calls = 0
+
+    def propose(self, requests, n):
+        self.calls += 1
+        return super().propose(requests, n)
+
+
+def test_search_rounds_of_episodes_in_lockstep_share_one_world_model_call():
+    """Each round of the lockstep loop sends every waiting episode's queries in one predict call: the calls of N
+    episodes together are at most the rounds of the longest one alone, not the sum."""
+    config = SearchConfig(samples=16, budget=16, temperatures=3)
+    tasks = ("toss-01", "toss-03", "toss-05", "toss-07")
+    model_calls, rounds = [], []
+    for task in tasks:
+        wm, policy = CountingOracle(), CountingMock()
+        wm.uses_temperature = True  # so that LCB re-scores candidates: several world-model rounds per decision
+        play(TossEnv(), policy, task=task, attempts=2, agent=Agent(LCBStrategy(), config), world_model=wm)
+        model_calls.append(len(wm.batches))
+        rounds.append(len(wm.batches) + policy.calls)
+    together = CountingOracle()
+    together.uses_temperature = True
+    jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=11, attempts=2) for t in tasks]
+    drive([play_episode(TossEnv(), job, Agent(LCBStrategy(), config), NAMES) for job in jobs], MockPolicy(), together)
+    assert min(model_calls) > 1 and len(together.batches) <= max(rounds) < sum(model_calls)
+
+
 def test_a_world_model_blind_to_temperature_is_asked_each_action_once_per_decision():
     config = SearchConfig(samples=16, budget=16, temperatures=8)
     blind = CountingOracle()  # the oracle declares uses_temperature = False
-    agent = Agent(LCBStrategy(), config, uses_world_model=True, world_model_uses_temperature=False)
+    agent = Agent(LCBStrategy(), config, world_model_uses_temperature=False)
     record = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=blind)
     texts = [text for text, _ in blind.texts]
     assert len(texts) == len(set(texts)) == record.attempts[0].search[0]["candidates"]
     assert {t for _, t in blind.texts} == {0.0}
 
     seeing = CountingOracle()
-    agent = Agent(LCBStrategy(), config, uses_world_model=True)
+    agent = Agent(LCBStrategy(), config)
     again = play(TossEnv(), MockPolicy(), attempts=1, agent=agent, world_model=seeing)
     assert len(seeing.texts) >= 8 * len(set(texts))  # K temperatures per candidate, more on re-scoring
     assert again.attempts[0].action_text == record.attempts[0].action_text  # same answers, same choice
@@ -174,10 +204,18 @@ def test_oracle_does_not_disturb_the_episode():
     from icprl_core.models import DecisionRequest, WorldModelQuery
 
     request = DecisionRequest(env="toss", task_id="toss-03", protocol=env.protocol, observation=env.observation,
-                              attempt=1, seed=0, codec=env.codec, simulator=env)
-    p = OracleWorldModel().predict([WorldModelQuery(request=request, action_text="Angle: 60, Power: 3")])
-    assert 0.0 <= p[0].p_succ <= 1.0
-    assert (env.box, env._steps) == before
+                              attempt=1, seed=0, codec=env.codec, simulator=Simulator(env))
+    pushes = [f"Angle: {a}, Power: {p}" for a in (15, 30, 45, 60, 75) for p in range(1, 6)]
+    predictions = OracleWorldModel().predict([WorldModelQuery(request=request, action_text=t) for t in pushes])
+    assert (env.box, env._steps) == before  # the episode's own world is untouched
+    for text, prediction in zip(pushes, predictions):  # each prediction is what that step does from this state
+        replay = TossEnv(mode="steps")
+        replay.reset(options={"task_id": "toss-03"})
+        replay.step("Angle: 45, Power: 2")
+        info = replay.step(text)[4]
+        assert prediction.p_succ == (1.0 if info["solved"] else info["progress"])
+        assert prediction.text == " ".join(info["events"])
+    assert len({p.p_succ for p in predictions}) > 1
 
 
 def test_mock_invalid_share_and_determinism():

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from icprl_core.env import act
 from icprl_core import hookimpl
 from icprl_core.models import Prediction, WorldModelQuery
 
@@ -23,17 +22,10 @@ class OracleWorldModel:
 
     @staticmethod
     def _try(query: WorldModelQuery) -> Prediction:
-        env = query.request.simulator
-        if env is None:
-            raise RuntimeError("the oracle world model needs the live simulator in the decision request")
-        snapshot = env.snapshot()
-        keep = env.record_keyframes
-        env.record_keyframes = False
-        try:
-            info = act(env, query.action_text)[3]
-        finally:
-            env.restore(snapshot)
-            env.record_keyframes = keep
+        simulator = query.request.simulator
+        if simulator is None:
+            raise RuntimeError("the oracle world model needs the decision's simulator handle (the runner gives it)")
+        info = simulator.outcome(query.action_text)
         if not info["valid"]:
             return Prediction(p_succ=0.0, text=f"invalid action: {info['error']}")
         p = 1.0 if info["solved"] else float(info["progress"])

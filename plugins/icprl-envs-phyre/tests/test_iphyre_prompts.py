@@ -41,7 +41,7 @@ class RecordingWorldModel:
 
 def play_every_test_game(env):
     """One attempt of each test game, the agent searching with its world model; what the models were asked, by game."""
-    agent = Agent(PerturbationStrategy(), SearchConfig(samples=2, budget=2, neighbors=1), uses_world_model=True)
+    agent = Agent(PerturbationStrategy(), SearchConfig(samples=2, budget=2, neighbors=1))
     asked = {}
     for task_id in env.task_ids("test"):
         policy, world_model = RecordingPolicy(), RecordingWorldModel()
