@@ -10,10 +10,16 @@ from typing import Any
 import click
 
 from icprl_core.bench import BenchConfig, BenchError, default_out, run_bench
+from icprl_core.curate import CurateConfig
 from icprl_core.models import AgentConfig, SearchConfig
 from icprl_core.plugins import KINDS, RegistryError, registry
 
 DEFAULT_TASKS = 10  # the no-option default: a short, honest pass over every installed env
+
+
+def default(model: type, field: str) -> Any:
+    """A configuration's default, declared once in its pydantic model (`--help` shows it)."""
+    return model.model_fields[field].get_default(call_default_factory=True)
 
 
 def parse_assignments(values: tuple[str, ...], what: str) -> dict[str, Any]:
@@ -115,28 +121,34 @@ def _progress_printer():
 
 @cli.command()
 @click.option("--env", "envs", multiple=True, help="Environment (repeatable). Default: every installed one.")
-@click.option("--policy", default="mock", show_default=True)
+@click.option("--policy", default=default(AgentConfig, "policy"), show_default=True)
 @click.option("--world-model", default=None, help="Score policy samples with this world model (PUCT search).")
 @click.option("--strategy", default=None, help="Scoring strategy; 'auto' takes each env's default.")
-@click.option("--split", default="test", show_default=True)
+@click.option("--split", default=default(BenchConfig, "split"), show_default=True)
 @click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split.")
 @click.option("--attempts", type=click.IntRange(min=1), default=None, help="At most K attempts (default: the env's).")
-@click.option("--runs", type=click.IntRange(min=1), default=1, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
-@click.option("--executor", default="local", show_default=True)
+@click.option("--runs", type=click.IntRange(min=1), default=default(BenchConfig, "runs"), show_default=True)
+@click.option("--seed", type=int, default=default(BenchConfig, "seed"), show_default=True)
+@click.option("--workers", type=click.IntRange(min=1), default=default(BenchConfig, "workers"), show_default=True)
+@click.option("--executor", default=default(BenchConfig, "executor"), show_default=True)
 @click.option("--executor-option", "executor_opts", multiple=True, help="KEY=VALUE for the executor's factory.")
-@click.option("--batch-size", type=click.IntRange(min=1), default=8, show_default=True, help="Episodes per model call.")
+@click.option("--batch-size", type=click.IntRange(min=1), default=default(BenchConfig, "batch_size"), show_default=True,
+              help="Episodes per model call.")
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="Output folder (default: a new one in runs/).")
 @click.option("--resume", is_flag=True, help="Continue the run in --out, skipping finished episodes.")
-@click.option("--samples", type=click.IntRange(min=1), default=32, show_default=True, help="S policy samples.")
-@click.option("--budget", type=click.IntRange(min=1), default=32, show_default=True, help="B search iterations.")
-@click.option("--c-puct", type=click.FloatRange(min=0), default=1.5, show_default=True)
-@click.option("--lambda-puct", type=click.FloatRange(0, 1), default=0.25, show_default=True)
-@click.option("--neighbors", type=click.IntRange(min=0), default=12, show_default=True, help="J perturbed neighbors.")
-@click.option("--temperatures", type=click.IntRange(min=1), default=8, show_default=True, help="K LCB passes.")
-@click.option("--lambda-lcb", type=click.FloatRange(min=0), default=0.2, show_default=True)
-@click.option("--history-images", type=click.IntRange(min=0), default=3, show_default=True)
+@click.option("--samples", type=click.IntRange(min=1), default=default(SearchConfig, "samples"), show_default=True,
+              help="S policy samples.")
+@click.option("--budget", type=click.IntRange(min=1), default=default(SearchConfig, "budget"), show_default=True,
+              help="B search iterations.")
+@click.option("--c-puct", type=click.FloatRange(min=0), default=default(SearchConfig, "c_puct"), show_default=True)
+@click.option("--lambda-puct", type=click.FloatRange(0, 1), default=default(SearchConfig, "lambda_puct"), show_default=True)
+@click.option("--neighbors", type=click.IntRange(min=0), default=default(SearchConfig, "neighbors"), show_default=True,
+              help="J perturbed neighbors.")
+@click.option("--temperatures", type=click.IntRange(min=1), default=default(SearchConfig, "temperatures"),
+              show_default=True, help="K LCB passes.")
+@click.option("--lambda-lcb", type=click.FloatRange(min=0), default=default(SearchConfig, "lambda_lcb"), show_default=True)
+@click.option("--history-images", type=click.IntRange(min=0), default=default(AgentConfig, "history_images"),
+              show_default=True)
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 @click.option("--policy-option", "policy_opts", multiple=True, help="KEY=VALUE for the policy factory.")
 @click.option("--world-model-option", "wm_opts", multiple=True, help="KEY=VALUE for the world-model factory.")
@@ -264,9 +276,10 @@ def report(dirs, out) -> None:
 @click.option("--env", "envs", multiple=True, required=True, help="Environment (repeatable).")
 @click.option("--split", default="train", show_default=True)
 @click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split per env.")
-@click.option("--cap", type=click.IntRange(min=1), default=16, show_default=True, help="Most solving actions per task.")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--annotator", default="template", show_default=True)
+@click.option("--cap", type=click.IntRange(min=1), default=default(CurateConfig, "cap"), show_default=True,
+              help="Most solving actions per task.")
+@click.option("--seed", type=int, default=default(CurateConfig, "seed"), show_default=True)
+@click.option("--annotator", default=default(CurateConfig, "annotator"), show_default=True)
 @click.option("--no-frames", is_flag=True, help="Keep no post-action keyframes (the paper's 'w/o 5 Frames' ablation).")
 @click.option("--workers", type=click.IntRange(min=1), default=1, show_default=True)
 @click.option("--executor", default="local", show_default=True)
@@ -280,7 +293,7 @@ def curate(envs, split, tasks, cap, seed, annotator, no_frames, workers, executo
     from rich.console import Console
     from rich.progress import Progress
 
-    from icprl_core.curate import CurateConfig, curate as run_curate
+    from icprl_core.curate import curate as run_curate
 
     config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, seed=seed, annotator=annotator,
                           frames=not no_frames, env_options=env_options(env_opts, list(envs)))

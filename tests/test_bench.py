@@ -203,3 +203,27 @@ def test_an_episode_that_failed_with_an_error_is_played_again_on_resume(plugin_v
     assert len(lines) == 7 and lines[-1]["task_id"] == "toss-03" and lines[-1]["error"] is None
     summary = json.loads((out / "summary.json").read_text())["toss"]
     assert summary["episodes"] == 6 and summary["errors"] == 0
+
+
+def test_the_command_line_defaults_are_the_configuration_models_defaults():
+    """Declared once, in pydantic: `--help` shows what a config built without the option holds."""
+    from click.testing import CliRunner
+
+    from icprl_core.bench import BenchConfig
+    from icprl_core.cli import cli
+    from icprl_core.curate import CurateConfig
+    from icprl_core.models import SearchConfig
+
+    homes = {"bench": [BenchConfig(envs=["x"]), BenchConfig(envs=["x"]).agent, SearchConfig()],
+             "curate": [CurateConfig(envs=["x"])]}
+    for command, configs in homes.items():
+        params = {p.name: p for p in cli.get_command(None, command).params}
+        checked = 0
+        for config in configs:
+            for field, value in config.model_dump().items():
+                if field in params and params[field].default is not None and not params[field].multiple:
+                    assert params[field].default == value, (command, field)
+                    checked += 1
+        assert checked >= (13 if command == "bench" else 3)
+        shown = CliRunner().invoke(cli, [command, "--help"]).output
+        assert "[default: 32; x>=1]" in shown if command == "bench" else "[default: 16; x>=1]" in shown
