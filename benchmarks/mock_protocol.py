@@ -18,15 +18,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from icprl_core.report import PAPER_MOCK
+
 # The paper's MOCK row (Table 3) per env: S.R. at attempt 1 and at the env's last attempt, in percent.
-PAPER = {
-    "phyre": (1.50, 10.80),
-    "iphyre": (23.33, 53.33),
-    "kinetix": (21.40, 21.40),
-    "pooltool": (2.33, 48.00),
-    "angrybirds": (17.65, 17.65),
-    "cutrope": (11.36, 11.36),
-}
+PAPER = {env: (rates[1], rates[max(rates)]) for env, rates in PAPER_MOCK.items()}
 # DeepPHY's PHYRE MOCK answered 10% unparseable text; the other envs' MOCK answers always parse.
 POLICY_OPTIONS = {"phyre": ["--policy-option", "invalid_share=0.1"]}
 BAND = (0.5, 1.5)  # MOCK is random: a figure within half and one and a half times the paper's (±2 points) is in band

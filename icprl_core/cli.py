@@ -260,12 +260,15 @@ def show(env_name, task_id, split, annotated, run_dir, attempt, run_index, env_o
 @cli.command()
 @click.argument("dirs", nargs=-1, required=True, type=click.Path(path_type=Path, exists=True, file_okay=False))
 @click.option("--out", type=click.Path(path_type=Path), default=Path("."), show_default=True)
-def report(dirs, out) -> None:
+@click.option("--group-by", default=None, metavar="REGEX",
+              help="Also S.R. per group of tasks: the first match in each task id (its first group), e.g. '^box\\d' "
+                   "for Cut the Rope's boxes, '^[sml]/' for Kinetix's sizes, '^\\d+' for PHYRE's templates.")
+def report(dirs, out, group_by) -> None:
     """Merge several bench runs into one table (report.md) and one plot (report.png)."""
     from icprl_core.report import merge_report
 
     try:
-        table, plot = merge_report(list(dirs), out)
+        table, plot = merge_report(list(dirs), out, group_by)
     except (FileNotFoundError, ValueError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(table.read_text())

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import io
 import json
+import re
+from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from icprl_core.metrics import EnvSummary
-from icprl_core.results import atomic_write
+from icprl_core.metrics import EnvSummary, summarize_env
+from icprl_core.results import EPISODES, ResultsFile, atomic_write
 
 SUMMARY_JSON = "summary.json"
 SUMMARY_MD = "summary.md"
@@ -132,11 +134,37 @@ def plot_png(runs: list[dict[str, Any]]) -> bytes:
     return buffer.getvalue()
 
 
-def merge_report(directories: list[Path], out: Path) -> tuple[Path, Path]:
-    """Merge several runs into one table and one plot; returns their paths."""
+def group_table(directories: list[Path], pattern: str) -> str:
+    """S.R. per group of tasks (Cut the Rope's boxes, Kinetix's sizes, PHYRE's templates), computed from each run's
+    `episodes.jsonl`: a task's group is the first match of `pattern` in its id (its first group, if it has one)."""
+    try:
+        regex = re.compile(pattern)
+    except re.error as exc:
+        raise ValueError(f"--group-by {pattern!r} is not a regular expression: {exc}") from None
+    lines = ["| Agent | Env | Group | Episodes | S.R.@1 | S.R.@K |", "|---|---|---|---|---|---|"]
+    for directory in directories:
+        groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
+        for record in ResultsFile(Path(directory) / EPISODES).load():
+            found = regex.search(record.task_id)
+            if found:
+                groups[(record.env, found.group(1) if regex.groups else found.group(0))].append(record)
+        if not groups:
+            raise ValueError(f"{directory}: no task id matches --group-by {pattern!r}")
+        for (env, group), records in sorted(groups.items()):
+            s = summarize_env(records).model_dump()
+            k = max(int(x) for x in s["success_rate_at"])
+            lines.append(f"| {agent_label(s)} | {env} | {group} | {len(records)} | {_cell(s, 1)} | "
+                         f"{_cell(s, k) if k > 1 else '–'} |")
+    return "\n".join(lines) + "\n"
+
+
+def merge_report(directories: list[Path], out: Path, group_by: str | None = None) -> tuple[Path, Path]:
+    """Merge several runs into one table (and, with `group_by`, one per group of tasks) and one plot; returns their
+    paths."""
     runs = [load_summary(d) for d in directories]
+    text = markdown_table(runs) + (f"\n{group_table(directories, group_by)}" if group_by else "")
     out.mkdir(parents=True, exist_ok=True)
     table, plot = out / "report.md", out / "report.png"
-    atomic_write(table, markdown_table(runs))
+    atomic_write(table, text)
     atomic_write(plot, plot_png(runs))
     return table, plot

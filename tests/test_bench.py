@@ -189,6 +189,18 @@ def test_report_merges_runs_and_show_renders(plugin_venv: PluginVenv, tmp_path):
     assert gif.read_bytes()[:3] == b"GIF"
     bad = plugin_venv.icprl("report", str(tmp_path))
     assert bad.returncode != 0 and "no summary.json" in bad.stderr
+    # per group of tasks, from the episodes: here the test split's ids toss-01, 03, 05 | 07, 09, 11
+    plugin_venv.icprl("report", str(a), "--out", str(tmp_path / "g"), "--group-by", r"toss-(0[135]|0[79]|11)",
+                      check=True)
+    grouped = (tmp_path / "g" / "report.md").read_text().split("| Agent | Env | Group |")[1].splitlines()[2:]
+    solved = {e["task_id"]: e for e in episodes(a)}
+    assert [row.split(" | ")[2] for row in grouped] == ["01", "03", "05", "07", "09", "11"]
+    for row in grouped:
+        task = "toss-" + row.split(" | ")[2]
+        assert row.split(" | ")[3] == "1" and row.split(" | ")[4] == ("100.00%" if solved[task]["solved"] and
+                                                                         solved[task]["attempts_used"] == 1 else "0.00%")
+    unmatched = plugin_venv.icprl("report", str(a), "--out", str(tmp_path / "g"), "--group-by", "^box")
+    assert unmatched.stderr.strip().splitlines() == [f"Error: {a}: no task id matches --group-by '^box'"]
 
 
 def test_an_episode_that_failed_with_an_error_is_played_again_on_resume(plugin_venv: PluginVenv, tmp_path):
