@@ -2,7 +2,10 @@
 world model (PUCT search, the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each and the
 ratios to MOCK policy-only, the baseline measured in the same run.
 
-    python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--out DIR]
+    python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--out DIR [--resume]]
+
+An --out that holds runs already is refused unless --resume is given (then each agent's run is continued, with its
+configuration checked): the "same invocation" ratios must not mix runs silently.
 """
 
 from __future__ import annotations
@@ -29,8 +32,11 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--budget", type=int, default=32)
     parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--resume", action="store_true", help="continue the runs in --out")
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="icprl-agents-"))
+    if not args.resume and out.exists() and any(out.glob("*/config.json")):
+        raise SystemExit(f"{out} holds runs already: pass --resume to continue them, or another --out")
     mock = {"invalid_share": args.invalid_share}
     agents = [AgentConfig(policy="mock", policy_options=mock)] + [
         AgentConfig(policy="mock", policy_options=mock, world_model=wm, strategy=args.strategy,
@@ -42,7 +48,7 @@ def main() -> None:
         label = agent.policy + (f"+{agent.world_model}" if agent.world_model else "")
         config = BenchConfig(envs=[args.env], split=args.split, tasks=args.tasks, runs=args.runs,
                              workers=args.workers, agent=agent)
-        summary = run_bench(config, out / label, resume=(out / label / "config.json").exists())[args.env]
+        summary = run_bench(config, out / label, resume=args.resume)[args.env]
         k = max(int(x) for x in summary["success_rate_at"])
         rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, summary))
         dirs.append(out / label)

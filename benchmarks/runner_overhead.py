@@ -1,7 +1,8 @@
 """Runner overhead per attempt, against stepping the same env with the same actions in a bare loop.
 
 Baseline: reset + the same step the runner takes (`icprl_core.env.act`, no observation after it) with the recorded
-action texts, nothing else. Runner: `run_batch` (the episode runner with the MOCK policy, history, records). Both on
+action texts, nothing else. Runner: `drive` over `play_episode` (the episode runner with the MOCK policy, history,
+records; what `run_batch` runs in a worker, without building the components). Both on
 the projectile test env (`tests/plugins/icprl-testenv`), whose physics is nearly free, so the difference is the
 runner's own cost. Prints both per-attempt times and their ratio.
 """
