@@ -19,7 +19,7 @@ from icprl_core.builtins.mock import NONSENSE, MockPolicy
 from icprl_core.protocols import InvalidAction
 from icprl_envs_phyre.phyre.codec import PhyreCodec
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
-from icprl_envs_phyre.phyre.tasks import load_task_file, packaged_tasks, split_ids
+from icprl_envs_phyre.phyre.tasks import task_set
 
 ATTEMPTS = 10
 
@@ -32,9 +32,8 @@ def main() -> None:
     parser.add_argument("--task-file", default=None, help="a task file in the reference schema (default: packaged)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    tasks = load_task_file(args.task_file) if args.task_file else packaged_tasks()
-    by_id = {t.task_id: t for t in tasks}
-    ids = split_ids(tasks, args.split, args.fold)
+    index, by_id = task_set(args.task_file, args.fold)
+    ids = index.ids(args.split)
     codec = PhyreCodec()
     policy = MockPolicy(invalid_share=0.1)
     outcomes: dict[tuple[str, str], bool] = {}

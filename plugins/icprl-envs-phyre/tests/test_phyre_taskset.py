@@ -1,12 +1,15 @@
-"""The packaged task set: schema, ids, splits, and a seeded sample re-simulated (the full check is a benchmark)."""
+"""The packaged task set: schema, ids, splits, and a seeded sample re-simulated (the full check is a benchmark); read as
+an index, each task validated on first use."""
 
 import numpy as np
 import pytest
 
-from icprl_envs_phyre.phyre.codec import CellAction
+from icprl_core.tasks import TaskFileError
+from icprl_envs_phyre.phyre import tasks as tasks_module
+from icprl_envs_phyre.phyre.codec import CellAction, PhyreCodec
 from icprl_envs_phyre.phyre.env import PhyreEnv
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
-from icprl_envs_phyre.phyre.tasks import packaged_tasks, split_ids
+from icprl_envs_phyre.phyre.tasks import SPLITS, packaged_table, packaged_tasks, split_ids, task_set
 from icprl_envs_phyre.phyre.templates import TEMPLATES
 
 
@@ -48,3 +51,41 @@ def test_default_env_plays_the_packaged_set(tasks):
     cell, radius = env.task.solving_actions[0]
     _, reward, terminated, _, info = env.step(f"Cell: {cell}, Radius: {radius}")
     assert reward == 1.0 and terminated and info["keyframes"] == []
+
+
+def test_the_index_splits_and_plays_as_the_validated_tasks_do(tasks):
+    for fold in (0, 3):
+        index, by_id = task_set(fold=fold)
+        for split in SPLITS:
+            assert index.ids(split) == split_ids(tasks, split, fold), (fold, split)
+    codec = PhyreCodec()
+    for task in tasks:
+        plays = [(codec.format(CellAction(cell=c, radius=r)),) for c, r in task.solving_actions]
+        assert index.solutions(task.task_id) == plays and by_id[task.task_id] == task
+
+
+def test_a_packaged_task_is_validated_when_first_used(monkeypatch):
+    packaged_table.cache_clear()
+    tasks_module._task_set.cache_clear()
+    validated = []
+    parse_task = tasks_module.parse_task
+
+    def counted(index, item):
+        validated.append(item["task_id"])
+        return parse_task(index, item)
+
+    monkeypatch.setattr(tasks_module, "parse_task", counted)
+    env = PhyreEnv(record_keyframes=False)
+    first = env.task_ids("test")[0]
+    assert validated == [] and env.solutions(first) and validated == []  # plays come from the index
+    for _ in range(2):
+        env.begin(first)
+        env.act(env.solutions(first)[0][0])
+    assert validated == [first]
+
+
+def test_a_packaged_task_that_fails_validation_says_so_in_one_line():
+    lazy = tasks_module._LazyTasks({"00000:000": (7, {"task_id": "00000:000"})}, "packaged task set")
+    assert "00000:000" in lazy and len(lazy) == 1
+    with pytest.raises(TaskFileError, match=r"^packaged task set: task 7 \('00000:000'\): template: Field required"):
+        lazy["00000:000"]

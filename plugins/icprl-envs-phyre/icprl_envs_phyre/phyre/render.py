@@ -59,19 +59,51 @@ def render_scene(scene: SceneSpec, size: int = SCENE_SIZE, pose: Pose | None = N
 
 def annotate_grid(raw: np.ndarray) -> np.ndarray:
     """The image with the red 8×8 grid and its cell numbers (1–64, row-major from the top left)."""
-    size = raw.shape[0]
     image = Image.fromarray(raw)
-    draw = ImageDraw.Draw(image)
+    for mask in grid_masks(raw.shape[0]):
+        image.paste(GRID_COLOR, (0, 0), mask)
+    return np.asarray(image, dtype=np.uint8)
+
+
+@cache
+def grid_masks(size: int) -> tuple[Image.Image, ...]:
+    """The grid at one image size as coverage masks, drawn once: 255 on the lines, the glyphs' antialiasing on the
+    cell labels. Pasting the grid colour through them in order gives the image that drawing the lines and then the
+    64 texts on it gives, pixel for pixel (the same fill-with-mask blend; red over red stays red).
+
+    One mask holds the lines and every label, except where labels overlap (below about 100 px): two blends in turn
+    round differently from one, so a label that overlaps an earlier one goes into a later mask.
+    """
+    lines = Image.new("L", (size, size), 0)
+    draw = ImageDraw.Draw(lines)
     cell = size / GRID
     width = max(1, round(size / 256))
     for i in range(1, GRID):
-        draw.line([(i * cell, 0), (i * cell, size)], fill=GRID_COLOR, width=width)
-        draw.line([(0, i * cell), (size, i * cell)], fill=GRID_COLOR, width=width)
+        draw.line([(i * cell, 0), (i * cell, size)], fill=255, width=width)
+        draw.line([(0, i * cell), (size, i * cell)], fill=255, width=width)
+    masks, placed = [lines], []  # placed: (mask index, inked box) of each label so far
     font = _font(max(8, round(size / 24)))
     for n in range(GRID * GRID):
         row, col = divmod(n, GRID)
-        draw.text((col * cell + 2 * width, row * cell + width), str(n + 1), fill=GRID_COLOR, font=font)
-    return np.asarray(image, dtype=np.uint8)
+        x, y = col * cell + 2 * width, row * cell + width
+        left, top = int(x), int(y)  # the label is drawn alone at its fractional offset, then placed whole pixels
+        _, _, right, bottom = font.getbbox(str(n + 1))
+        label = Image.new("L", (math.ceil(right) + 2, math.ceil(bottom) + 2), 0)
+        ImageDraw.Draw(label).text((x - left, y - top), str(n + 1), fill=255, font=font)
+        inked = label.getbbox()
+        if inked is None:
+            continue
+        box = (left + inked[0], top + inked[1], left + inked[2], top + inked[3])
+        layer = 1 + max((k for k, other in placed if _overlap(box, other)), default=-1)
+        if layer == len(masks):
+            masks.append(Image.new("L", (size, size), 0))
+        masks[layer].paste(255, (left, top), label)
+        placed.append((layer, box))
+    return tuple(masks)
+
+
+def _overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 def _disc(draw: ImageDraw.ImageDraw, x: float, y: float, r: float, scale: float, size: int, fill) -> None:

@@ -8,12 +8,18 @@ interleaves templates round-robin, so its first N tasks cover them evenly.
 Solving plays: a packaged task's `solving_actions` (the cells and radii our solver found) as `Cell: N, Radius: R`; a
 reference task's stable solutions (PHYRE's continuous balls) as `{"x", "y", "r"}`, those our Box2D run also solves
 (99.7% of them: the rest are where the two engines part), checked when a task's solutions are first asked for.
+
+Loading: the packaged set is read once per process as an index (each task's id, template and solving actions, taken
+from the raw JSON), and a task is validated when it is first used (then kept): validating all 2,500 scenes up front
+took most of a short run's time. A user's task file is validated whole at load, so that its errors come at once, in
+one line.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
@@ -46,9 +52,80 @@ def task_set(task_file: str | Path | None = None, fold: int = 0) -> tuple[TaskIn
 
 @lru_cache(maxsize=8)
 def _task_set(path: Path | None, version: int | None, fold: int) -> tuple[TaskIndex, Mapping[str, Task]]:
-    tasks = packaged_tasks() if path is None else _load_task_file(path, version)
-    by_id = {task.task_id: task for task in tasks}
-    return TaskIndex(ENV, {split: split_ids(tasks, split, fold) for split in SPLITS}, _Plays(by_id)), by_id
+    table = packaged_table() if path is None else _file_table(path, version)
+    splits = {split: split_ids(table.templates, split, fold) for split in SPLITS}
+    return TaskIndex(ENV, splits, _Plays(table)), table.tasks
+
+
+@dataclass(frozen=True)
+class TaskTable:
+    """A task set as an index: each task's template (in file order) and recorded solving actions (cell, radius), and
+    the tasks by id, a packaged one validated on first use."""
+
+    templates: Mapping[str, str]
+    solving_actions: Mapping[str, list[tuple[int, int]]]
+    tasks: Mapping[str, Task]
+
+    @classmethod
+    def of(cls, tasks: Iterable[Task]) -> TaskTable:
+        """The table of tasks already validated (a task file's)."""
+        by_id = {task.task_id: task for task in tasks}
+        return cls(
+            {t: task.template for t, task in by_id.items()},
+            {t: list(task.solving_actions) for t, task in by_id.items()},
+            by_id,
+        )
+
+
+class _LazyTasks(Mapping[str, Task]):
+    """Tasks by id from their raw JSON items, each validated when first asked for and then kept."""
+
+    def __init__(self, items: Mapping[str, tuple[int, dict]], what: str) -> None:
+        self._items, self._what = items, what  # task id -> (position in the file, raw item)
+        self._tasks: dict[str, Task] = {}
+
+    def __getitem__(self, task_id: str) -> Task:
+        task = self._tasks.get(task_id)
+        if task is None:
+            position, item = self._items[task_id]
+            try:
+                task = parse_task(position, item)
+            except ValueError as exc:
+                raise TaskFileError(f"{self._what}: {exc}") from None
+            self._tasks[task_id] = task
+        return task
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __contains__(self, task_id: object) -> bool:
+        return task_id in self._items
+
+
+@lru_cache(maxsize=1)
+def packaged_table() -> TaskTable:
+    """The index of the project's generated task set shipped with the package (its tasks validated on first use)."""
+    what = "packaged task set"
+    with resources.as_file(resources.files("icprl_envs_phyre.phyre").joinpath(TASK_SET_FILE)) as path:
+        raw = read_json_file(path, what)
+    templates, actions, items = {}, {}, {}
+    for position, item in enumerate(raw):
+        task_id = item["task_id"]
+        if task_id in items:
+            raise TaskFileError(f"{what}: task ids must be unique within a task file")
+        templates[task_id] = item["template"]
+        actions[task_id] = [(cell, radius) for cell, radius in item.get("solving_actions", ())]
+        items[task_id] = (position, item)
+    return TaskTable(templates, actions, _LazyTasks(items, what))
+
+
+def packaged_tasks() -> tuple[Task, ...]:
+    """Every task of the packaged set, validated (all 2,500: for checks of the whole set, a few seconds)."""
+    tasks = packaged_table().tasks
+    return tuple(tasks[task_id] for task_id in tasks)
 
 
 def load_task_file(path: str | Path) -> tuple[Task, ...]:
@@ -76,32 +153,33 @@ def _load_task_file(path: Path, version: int | None) -> tuple[Task, ...]:
         raise TaskFileError(f"task file {path}: {exc}") from None
 
 
-@lru_cache(maxsize=1)
-def packaged_tasks() -> tuple[Task, ...]:
-    """The project's generated task set shipped with the package."""
-    with resources.as_file(resources.files("icprl_envs_phyre.phyre").joinpath(TASK_SET_FILE)) as path:
-        return tuple(parse_tasks(read_json_file(path, "packaged task set")))
+@lru_cache(maxsize=4)
+def _file_table(path: Path, version: int | None) -> TaskTable:
+    return TaskTable.of(_load_task_file(path, version))
 
 
 def parse_tasks(raw: object) -> list[Task]:
     """Validated tasks of a decoded task file; a ValueError in one line names the first task that is wrong."""
     if not isinstance(raw, list):
         raise ValueError("a task file holds a JSON list of task objects")
-    tasks = []
-    for index, item in enumerate(raw):
-        if not isinstance(item, dict):
-            raise ValueError(f"task {index} is not a JSON object")
-        reference = item.get("reference")
-        if isinstance(reference, dict) and not item.get("solutions"):
-            item = {**item, "solutions": reference.get("stable_solutions", [])}
-        try:
-            tasks.append(Task.model_validate(item))
-        except ValidationError as exc:
-            raise ValueError(f"task {index} ({str(item.get('task_id'))[:20]!r}): {_first_error(exc)}") from None
+    tasks = [parse_task(index, item) for index, item in enumerate(raw)]
     ids = [t.task_id for t in tasks]
     if len(set(ids)) != len(ids):
         raise ValueError("task ids must be unique within a task file")
     return tasks
+
+
+def parse_task(index: int, item: object) -> Task:
+    """One validated task, the `index`-th of its file; a ValueError in one line names it when it is wrong."""
+    if not isinstance(item, dict):
+        raise ValueError(f"task {index} is not a JSON object")
+    reference = item.get("reference")
+    if isinstance(reference, dict) and not item.get("solutions"):
+        item = {**item, "solutions": reference.get("stable_solutions", [])}
+    try:
+        return Task.model_validate(item)
+    except ValidationError as exc:
+        raise ValueError(f"task {index} ({str(item.get('task_id'))[:20]!r}): {_first_error(exc)}") from None
 
 
 def _first_error(exc: ValidationError) -> str:
@@ -111,15 +189,17 @@ def _first_error(exc: ValidationError) -> str:
     return f"{where + ': ' if where else ''}{error['msg']}{more}"
 
 
-def split_ids(tasks: list[Task] | tuple[Task, ...], split: str, fold: int = 0) -> list[str]:
-    """The ids of a split of these tasks for a fold, in the split's fixed round-robin order."""
+def split_ids(tasks: Iterable[Task] | Mapping[str, str], split: str, fold: int = 0) -> list[str]:
+    """The ids of a split of these tasks (or of a mapping task id -> template) for a fold, in the split's fixed
+    round-robin order."""
     if split not in SPLITS:
         raise UnknownSplit(ENV, split, SPLITS)
     if not 0 <= fold < FOLDS:
         raise ValueError(f"fold must be in 0..{FOLDS - 1}, got {fold}")
+    templates_of = tasks if isinstance(tasks, Mapping) else {task.task_id: task.template for task in tasks}
     by_template: dict[str, list[str]] = defaultdict(list)
-    for task in tasks:
-        by_template[task.template].append(task.task_id)
+    for task_id, template in templates_of.items():
+        by_template[template].append(task_id)
     templates = sorted(by_template)
     if split == "all":
         return _round_robin([sorted(by_template[t]) for t in templates])
@@ -155,28 +235,34 @@ def _round_robin(groups: list[list[str]]) -> list[str]:
 
 
 class _Plays(Mapping[str, list[Play]]):
-    """The solving plays of each task, worked out when first asked for (the reference ones cost a simulation each)."""
+    """The solving plays of each task, worked out when first asked for: the recorded cell actions as texts, or
+    else the reference solutions our engine also solves (a simulation each)."""
 
     _codec = PhyreCodec()
 
-    def __init__(self, by_id: Mapping[str, Task]) -> None:
-        self._by_id = by_id
+    def __init__(self, table: TaskTable) -> None:
+        self._table = table
         self._plays: dict[str, list[Play]] = {}
 
     def __getitem__(self, task_id: str) -> list[Play]:
         if task_id not in self._plays:
-            self._plays[task_id] = self._solving_plays(self._by_id[task_id])
+            self._plays[task_id] = self._solving_plays(task_id)
         return self._plays[task_id]
 
     def __iter__(self) -> Iterator[str]:
-        return iter(self._by_id)
+        return iter(self._table.templates)
 
     def __len__(self) -> int:
-        return len(self._by_id)
+        return len(self._table.templates)
 
-    def _solving_plays(self, task: Task) -> list[Play]:
-        if task.solving_actions:  # our solver's record; benchmarks/phyre_taskset.py re-simulates them
-            return [(self._codec.format(CellAction(cell=c, radius=r)),) for c, r in task.solving_actions]
+    def __contains__(self, task_id: object) -> bool:
+        return task_id in self._table.templates
+
+    def _solving_plays(self, task_id: str) -> list[Play]:
+        recorded = self._table.solving_actions[task_id]
+        if recorded:  # our solver's record; benchmarks/phyre_taskset.py re-simulates them
+            return [(self._codec.format(CellAction(cell=c, radius=r)),) for c, r in recorded]
+        task = self._table.tasks[task_id]
         simulator = TaskSimulator(task)
         texts = [self._codec.format(BallAction(x=x, y=y, r=r)) for x, y, r in task.solutions]
         return [(t,) for t in texts if simulator.evaluate(self._codec.parse(t).normalized()).solved]
