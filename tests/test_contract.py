@@ -144,7 +144,9 @@ def test_every_env_is_made_from_the_repository_root():
 
 def test_no_absolute_machine_path_in_the_tree():
     """Data is found relative to the repository (`icprl_core.testing.reference_path`), never at one machine's path."""
-    machine_paths = ["/".join(["", "work", "shared"]), str(REPO.parent) + "/"]
+    machine_paths = ["/".join(["", "work", "shared"]), "/".join(["", "work", "main"])]
+    if len(REPO.parent.parts) > 2:  # the folder the checkout sits in, unless it is a common one like /tmp
+        machine_paths.append(str(REPO.parent) + "/")
     files = subprocess.run(["git", "ls-files", "-z"], capture_output=True, text=True, cwd=REPO).stdout.split("\0")
     hits = []
     for name in filter(None, files):
