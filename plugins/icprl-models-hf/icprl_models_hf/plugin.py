@@ -1,4 +1,5 @@
-"""Registers the transformers backends and the `train-policy` command; torch loads only when one is built or run."""
+"""Registers the transformers backends and the `train-policy` and `sft-data` commands; torch loads only when one is
+built or run."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ def icprl_register_world_models(register):
 
 @hookimpl
 def icprl_register_commands(cli):
-    from icprl_models_hf.cli import train_policy_command
+    from icprl_models_hf.cli import sft_data_command, train_policy_command
 
     cli.add_command(train_policy_command)
+    cli.add_command(sft_data_command)

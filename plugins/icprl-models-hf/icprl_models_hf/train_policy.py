@@ -4,6 +4,10 @@ Per step: one task, G rollouts of it in lockstep (`icprl_core.runner.drive`), ea
 per decision: attempts, and steps inside multi-step attempts); per-turn rewards (1 on the decision that solves);
 `turn_advantages`; then `updates` gradient steps of `grpo_loss` on the policy tokens only (the prompt, observation and
 history tokens are context, mask 0), against the frozen reference model. Checkpoints are safetensors and resumable.
+
+`init` (`--init SFT_CHECKPOINT`, the paper's pipeline): the policy starts from that checkpoint (an SFT output folder,
+whose `model/` is used, or any model folder), and the same weights, frozen, are the reference π_ref of the KL term.
+Without it both are `model`.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ class GRPOConfig(BaseModel):
 
     envs: list[str]
     model: str
+    init: str | None = Field(default=None, description="start from this checkpoint, also the frozen reference")
     split: str = "train"
     tasks: int | None = Field(default=None, ge=1)
     steps: int = Field(default=100, ge=1)
@@ -128,14 +133,17 @@ class Trainer:
         self.config, self.out = config, pathlib.Path(out)
         state_path = self.out / "state.json"
         self.step = 0
-        source = config.model
+        start = init_model(config.init) if config.init else config.model
+        source = start
         if state_path.exists():
             state = json.loads(state_path.read_text())
-            if state["config"]["model"] != config.model:
-                raise ValueError(f"{self.out} was trained from {state['config']['model']}, not {config.model}")
+            for key in ("model", "init"):
+                if state["config"].get(key) != getattr(config, key):
+                    raise ValueError(f"{self.out} was trained from {key}={state['config'].get(key)}, "
+                                     f"not {getattr(config, key)}")
             self.step, source = int(state["step"]), str(self.out / "model")
         self.chat = ChatModel(source, device=config.device, dtype=config.dtype)
-        reference = self.chat if source == config.model else ChatModel(config.model, config.device, config.dtype)
+        reference = self.chat if source == start else ChatModel(start, config.device, config.dtype)
         self.reference = copy.deepcopy(reference.model).eval().requires_grad_(False)
         self.chat.model.train()
         self.optimizer = torch.optim.AdamW(self.chat.model.parameters(), lr=config.lr)
@@ -211,8 +219,14 @@ class Trainer:
         self.chat.save(self.out / "model")
         _save_optimizer(self.optimizer, self.out / "optimizer.safetensors")
         tmp = self.out / "state.json.tmp"
-        tmp.write_text(json.dumps({"step": self.step, "config": self.config.model_dump()}, indent=1))
+        tmp.write_text(json.dumps({"method": "grpo", "step": self.step, "config": self.config.model_dump()}, indent=1))
         tmp.replace(self.out / "state.json")
+
+
+def init_model(init: str | pathlib.Path) -> str:
+    """The model folder of an `--init` checkpoint: its `model/` (an SFT or GRPO output folder), or the folder itself."""
+    path = pathlib.Path(init)
+    return str(path / "model") if (path / "model" / "config.json").exists() else str(path)
 
 
 def train_policy(config: GRPOConfig, out: pathlib.Path, on_step: Callable[[dict], None] | None = None) -> dict:
