@@ -1,0 +1,1 @@
+"""The `ray` executor for ICPRL (`icprl bench --executor ray`)."""
