@@ -90,11 +90,6 @@ def keyframe_indices(total: int, n: int = KEYFRAMES) -> list[int]:
     return [min(total - 1, max(0, round((i + 1) * total / n) - 1)) for i in range(n)]
 
 
-def pick_keyframes(frames: list[Any], n: int = KEYFRAMES) -> list[Any]:
-    """The n uniformly spaced frames of a post-action sequence."""
-    return [frames[i] for i in keyframe_indices(len(frames), n)]
-
-
 class PhysicsEnv(gymnasium.Env):
     """Base of the benchmark's environments. One gymnasium episode is one attempt, except where the state carries over
     between attempts (`protocol.resets_between_attempts` false): there it is the whole game and each step an attempt."""

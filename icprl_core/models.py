@@ -6,7 +6,7 @@ records go out as JSON lines and summaries.
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -34,7 +34,6 @@ class BenchmarkProtocol(BaseModel):
     model_config = ConfigDict(frozen=True)
 
     name: str
-    horizon: Literal["single", "sequence", "multi_step"]
     max_attempts: int = Field(ge=1)
     max_steps_per_attempt: int = Field(default=1, ge=1)
     resets_between_attempts: bool = True

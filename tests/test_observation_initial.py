@@ -8,7 +8,7 @@ from icprl_core.models import (
 from icprl_core.prompting import vla_prompt, wm_prompt
 
 PIECES = PromptPieces(system="s", task="t", action_format="f", vla_template="$state", wm_template="$state $action")
-PROTOCOL = BenchmarkProtocol(name="demo", horizon="multi_step", max_attempts=2, max_steps_per_attempt=3, prompts=PIECES)
+PROTOCOL = BenchmarkProtocol(name="demo", max_attempts=2, max_steps_per_attempt=3, prompts=PIECES)
 
 
 def _request(initial):

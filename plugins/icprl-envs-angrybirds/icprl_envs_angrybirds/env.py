@@ -23,7 +23,6 @@ from icprl_envs_angrybirds.tasks import TaskFile, packaged_tasks, read_task_file
 def _protocol(max_birds: int) -> BenchmarkProtocol:
     return BenchmarkProtocol(
         name="angrybirds",
-        horizon="multi_step",
         max_attempts=1,
         max_steps_per_attempt=max_birds,
         resets_between_attempts=True,

@@ -71,7 +71,7 @@ def test_protocol_follows_the_level(env):
     tasks = packaged_tasks()
     fresh = AngryBirdsEnv(record_keyframes=False)
     assert fresh.protocol.max_steps_per_attempt == max(len(lv.birds) for lv in tasks.levels.values())
-    assert env.protocol.max_attempts == 1 and env.protocol.horizon == "multi_step"
+    assert env.protocol.max_attempts == 1
     assert env.protocol.default_strategy == "perturbation"
     for task_id in ("1-01", "2-13", "train-1-01"):
         env.reset(options={"task_id": task_id})

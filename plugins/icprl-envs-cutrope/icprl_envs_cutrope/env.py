@@ -27,7 +27,6 @@ class CutRopeEnv(PhysicsEnv):
 
     protocol = BenchmarkProtocol(
         name="cutrope",
-        horizon="multi_step",
         max_attempts=1,
         max_steps_per_attempt=MAX_STEPS,
         default_strategy="lcb",

@@ -27,7 +27,6 @@ def protocol_for(action_format: str) -> BenchmarkProtocol:
     """DeepPHY's protocol, its prompts telling a level's action format (the level codec's instructions)."""
     return BenchmarkProtocol(
         name=ENV_NAME,
-        horizon="multi_step",
         max_attempts=1,
         max_steps_per_attempt=MAX_DECISIONS,
         default_strategy="lcb",

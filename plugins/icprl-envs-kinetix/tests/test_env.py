@@ -38,7 +38,7 @@ def test_registered_name_and_gym_id_build_the_env():
 
 def test_protocol_is_deepphys(env):
     p = env.protocol
-    assert (p.horizon, p.max_attempts, p.max_steps_per_attempt, p.default_strategy) == ("multi_step", 1, 16, "lcb")
+    assert (p.max_attempts, p.max_steps_per_attempt, p.default_strategy) == (1, 16, "lcb")
     assert "$state" in p.prompts.vla_template and "$action" in p.prompts.wm_template
 
 

@@ -39,7 +39,7 @@ def test_check_env_passes_on_the_own_games():
 
 def test_make_by_name_and_gymnasium_id():
     env = icprl_core.make("iphyre", render_mode="rgb_array")
-    assert isinstance(env, IPhyreEnv) and env.protocol.horizon == "sequence" and env.protocol.max_attempts == 10
+    assert isinstance(env, IPhyreEnv) and env.protocol.max_attempts == 10
     assert env.protocol.default_strategy == "perturbation" and env.fps == 10
     gym_env = gymnasium.make("icprl_envs_phyre:icprl/IPHYRE-v0")
     assert isinstance(gym_env.unwrapped, IPhyreEnv)

@@ -28,7 +28,7 @@ def test_check_env_passes(env):
 
 def test_make_by_name_and_gym_id():
     env = icprl_core.make("phyre", task_file=str(SCENES), render_mode="rgb_array")
-    assert env.protocol.horizon == "single" and env.protocol.max_attempts == 10
+    assert env.protocol.max_steps_per_attempt == 1 and env.protocol.max_attempts == 10
     assert env.protocol.default_strategy == "perturbation"
     gym_env = gymnasium.make("icprl_envs_phyre:icprl/PHYRE-v0", task_file=SCENES)
     assert gym_env.unwrapped.protocol.name == "phyre"

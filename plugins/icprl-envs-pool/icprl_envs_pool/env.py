@@ -41,7 +41,6 @@ class PoolEnv(PhysicsEnv):
 
     protocol = BenchmarkProtocol(
         name="pooltool",
-        horizon="multi_step",
         max_attempts=MAX_SHOTS,
         max_steps_per_attempt=1,
         resets_between_attempts=False,

@@ -40,7 +40,7 @@ def test_check_env_passes():
 def test_make_by_name_and_gym_id():
     env = icprl_core.make("pooltool", record_keyframes=False)
     assert isinstance(env, PoolEnv) and env.protocol.max_attempts == 15 and not env.protocol.resets_between_attempts
-    assert env.protocol.default_strategy == "lcb" and env.protocol.horizon == "multi_step"
+    assert env.protocol.default_strategy == "lcb" and not env.protocol.resets_between_attempts
     assert len(env.task_ids("test")) == 100 and env.task_ids("test")[0] == "game-0"
     assert len(env.task_ids("train")) == 100 and not set(env.task_ids("train")) & set(env.task_ids("test"))
     assert env.task_ids("all") == [f"game-{g}" for g in range(200)] and env.tasks.splits == ("test", "all", "train")

@@ -54,7 +54,7 @@ def query(image, text, temperature=0.0, seed=0, observation=None):
     pieces = PromptPieces(system="", task="", action_format="", vla_template="", wm_template="")
     obs = observation or Observation(image=image, annotated=image, text="")
     request = DecisionRequest(env="dots", task_id="0", observation=obs, attempt=1, seed=0,
-                              protocol=BenchmarkProtocol(name="dots", horizon="single", max_attempts=1, prompts=pieces))
+                              protocol=BenchmarkProtocol(name="dots", max_attempts=1, prompts=pieces))
     return WorldModelQuery(request=request, action_text=text, temperature=temperature, seed=seed)
 
 

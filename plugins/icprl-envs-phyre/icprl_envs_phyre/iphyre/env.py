@@ -27,7 +27,6 @@ def game_protocol(action_format: str) -> BenchmarkProtocol:
     instructions, which name its gray blocks: one per block count, shared by the games that have it."""
     return BenchmarkProtocol(
         name=ENV_NAME,
-        horizon="sequence",
         max_attempts=10,
         max_steps_per_attempt=1,
         resets_between_attempts=True,

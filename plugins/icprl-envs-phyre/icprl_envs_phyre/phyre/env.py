@@ -47,7 +47,6 @@ class PhyreEnv(PhysicsEnv):
         super().__init__(render_mode=render_mode, record_keyframes=record_keyframes)
         self.protocol = BenchmarkProtocol(
             name="phyre",
-            horizon="single",
             max_attempts=MAX_ATTEMPTS,
             default_strategy="perturbation",
             prompts=prompt_pieces(),

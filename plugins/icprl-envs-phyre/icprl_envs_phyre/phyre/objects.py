@@ -62,22 +62,6 @@ def jar(x: float, y: float, size: float, angle: float = 0.0, color: str = "gray"
     )
 
 
-def standing_sticks(x: float, y: float, size: float, color: str = "gray", dynamic: bool = True) -> Body:
-    """Two upright sticks joined by a base bar, `size` wide and tall, standing on (x, y)."""
-    t, half = BAR_THICKNESS, size / 2
-    plate = [(half, t), (-half, t), (-half, 0.0), (half, 0.0)]
-    left = [(-half + t, size), (-half, size), (-half, t), (-half + t, t)]
-    right = [(half, size), (half - t, size), (half - t, t), (half, t)]
-    return Body(
-        dynamic=dynamic,
-        position=(x, y),
-        color=color,
-        shape_type="standingsticks",
-        diameter=size,
-        shapes=[Shape(polygon=p) for p in (plate, left, right)],
-    )
-
-
 def walls() -> list[Body]:
     """PHYRE's four static walls just outside the canvas (bottom, left, top, right), bodies 0-3 of every scene."""
     half, t = SCENE_SIZE / 2, WALL_THICKNESS / 2

@@ -102,10 +102,8 @@ class TossEnv(PhysicsEnv):
             raise ValueError(f"mode must be single, steps or carry, not {mode!r}")
         self.mode = mode
         self.delay = float(delay)  # seconds per step, so that tests can kill a run halfway
-        horizon = {"single": "single", "steps": "multi_step", "carry": "multi_step"}[mode]
         self.protocol = BenchmarkProtocol(
             name="toss",
-            horizon=horizon,
             max_attempts=4 if mode == "carry" else (5 if mode == "single" else 1),
             max_steps_per_attempt=4 if mode == "steps" else 1,
             resets_between_attempts=mode != "carry",
