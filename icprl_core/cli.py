@@ -13,6 +13,7 @@ from icprl_core.bench import BenchConfig, BenchError, default_out, run_bench
 from icprl_core.curate import CurateConfig
 from icprl_core.models import AgentConfig, SearchConfig
 from icprl_core.plugins import KINDS, RegistryError, registry
+from icprl_core.protocols import ExecutorError
 
 DEFAULT_TASKS = 10  # the no-option default: a short, honest pass over every installed env
 
@@ -205,7 +206,7 @@ def bench(**o: Any) -> None:
     try:
         with progress:
             summary = run_bench(config, out, resume=o["resume"], on_progress=update)
-    except (BenchError, RegistryError) as exc:
+    except (BenchError, RegistryError, ExecutorError) as exc:
         raise click.ClickException(str(exc)) from None
     for env, s in summary.items():
         k = max(int(x) for x in s["success_rate_at"])
@@ -310,7 +311,7 @@ def curate(envs, split, tasks, cap, seed, annotator, no_frames, workers, executo
     try:
         counts = run_curate(config, out, workers=workers, resume=resume, on_task=update, executor=executor,
                             executor_options=parse_assignments(executor_opts, "--executor-option"))
-    except (RegistryError, ValueError, KeyError) as exc:
+    except (RegistryError, ValueError, KeyError, ExecutorError) as exc:
         raise click.ClickException(str(exc).strip("'\"")) from None
     finally:
         progress.stop()

@@ -26,6 +26,7 @@ Dataset format `icprl-wm-v1` (a folder):
 from __future__ import annotations
 
 import functools
+import io
 import json
 import re
 from collections.abc import Callable
@@ -131,31 +132,36 @@ def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Ge
     return failures
 
 
-def curate_task(config: CurateConfig, env_name: str, task_id: str, out: Path) -> list[dict[str, Any]]:
-    """Curate one task; writes its images and returns its examples (as dicts)."""
+def _png(pixels: Any) -> bytes:
+    buffer = io.BytesIO()
+    Image.fromarray(np.asarray(pixels, dtype=np.uint8)).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def curate_task(config: CurateConfig, env_name: str, task_id: str) -> tuple[list[dict[str, Any]], dict[str, bytes]]:
+    """Curate one task: its examples (as dicts) and its images (PNG bytes by path relative to the dataset), which the
+    driver writes, so that a worker on another machine needs no access to the dataset's folder."""
     env = registry().make_environment(env_name, **config.env_options.get(env_name, {}))
     annotator = registry().build("annotators", config.annotator)
     rng = np.random.default_rng(derive_seed("curate", config.seed, env_name, task_id))
     start(env, task_id)  # some envs fit their codec to the task (the number of blocks, say)
     solutions = solving_actions(env, task_id, config.cap, rng)
     if not solutions:
-        return []
+        return [], {}
     failures = failing_actions(env, task_id, solutions, rng)
     folder = Path("images") / _safe(env_name) / _safe(task_id)
-    (out / folder).mkdir(parents=True, exist_ok=True)
     start(env, task_id)
     initial = env.observation
-    Image.fromarray(initial.image).save(out / folder / "initial.png")
-    Image.fromarray(initial.annotated).save(out / folder / "annotated.png")
+    files = {str(folder / "initial.png"): _png(initial.image), str(folder / "annotated.png"): _png(initial.annotated)}
     env.record_keyframes = config.frames
     examples = []
     for i, text in enumerate(solutions + failures):
         info = _simulate(env, task_id, text)
         frames = []
         for k, frame in enumerate(info["keyframes"]):
-            path = folder / f"{i:03d}_k{k + 1}.png"
-            Image.fromarray(np.asarray(frame, dtype=np.uint8)).save(out / path)
-            frames.append(str(path))
+            path = str(folder / f"{i:03d}_k{k + 1}.png")
+            files[path] = _png(frame)
+            frames.append(path)
         example = {
             "id": f"{env_name}/{task_id}/{i}",
             "env": env_name,
@@ -172,12 +178,12 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str, out: Path) ->
         example["annotation"] = annotator.annotate(example)
         examples.append(Example.model_validate(example).model_dump())
     env.close()
-    return examples
+    return examples, files
 
 
-def curate_batch(config: CurateConfig, out: Path, jobs: list[tuple[str, str]]) -> list[tuple[str, str, list[dict]]]:
+def curate_batch(config: CurateConfig, jobs: list[tuple[str, str]]) -> list[tuple[str, str, list[dict], dict[str, bytes]]]:
     """What an executor runs in a worker: curate each (env, task) of the batch."""
-    return [(env_name, task_id, curate_task(config, env_name, task_id, out)) for env_name, task_id in jobs]
+    return [(env_name, task_id, *curate_task(config, env_name, task_id)) for env_name, task_id in jobs]
 
 
 def _task_ids(config: CurateConfig) -> list[tuple[str, str]]:
@@ -237,8 +243,11 @@ def curate(
     if hasattr(runner, "prepare"):
         runner.prepare({"environments": list(config.envs), "annotators": [config.annotator]})
     try:
-        for results in runner.run(functools.partial(curate_batch, config, out), [[job] for job in jobs]):
-            for env_name, task_id, examples in results:
+        for results in runner.run(functools.partial(curate_batch, config), [[job] for job in jobs]):
+            for env_name, task_id, examples, files in results:
+                for path, data in files.items():  # images first: an example never names a missing file
+                    (out / path).parent.mkdir(parents=True, exist_ok=True)
+                    (out / path).write_bytes(data)
                 with open(out / "examples.jsonl", "a", encoding="utf-8") as handle:
                     for example in examples:
                         handle.write(json.dumps(example) + "\n")

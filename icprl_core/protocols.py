@@ -127,6 +127,11 @@ class ScoringStrategy(Protocol):
     def combine(self, p_succ: Sequence[float], config: SearchConfig) -> Score: ...
 
 
+class ExecutorError(RuntimeError):
+    """Work an executor could not finish (batches that failed for good); one line naming what failed, after the rest
+    of the work is kept. `icprl bench` and `icprl curate` print it and exit non-zero."""
+
+
 EpisodeBatchFn = Callable[[list[EpisodeJob]], list[EpisodeRecord]]
 
 
