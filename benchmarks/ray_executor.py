@@ -67,8 +67,8 @@ def main() -> None:
         finally:
             executor.close()
 
-    same = sorted(r.model_dump_json(exclude={"duration_s", "timing"}) for r in local) == sorted(
-        r.model_dump_json(exclude={"duration_s", "timing"}) for r in remote)
+    same = sorted(r.model_dump_json(exclude={"timing"}) for r in local) == sorted(
+        r.model_dump_json(exclude={"timing"}) for r in remote)
     print(f"{', '.join(config.envs)}: {len(jobs)} episodes in {n_batches} batches of {args.batch_size}, MOCK + oracle "
           f"search (S=4, B=4), on {os.cpu_count()} cores")
     print(f"  baseline, local --workers 2:           {len(jobs) / local_s:.2f} episodes/s")

@@ -13,7 +13,7 @@ Factory options (`--executor-option KEY=VALUE`):
   (seeded episodes, no files written), so a rerun gives the same records, and only one run of it comes back.
 
 A batch that fails for good does not stop the others: they finish and are yielded, then the run ends with one line
-naming the failed batches' first task and their node (`BatchesFailed`, which the CLI prints as its error line).
+naming the failed batches' first task and their node (`BatchesFailed`, an ExecutorError, which the CLI prints as its error line).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import sys
 from collections.abc import Iterable, Iterator
 from typing import Any
 
-import click
+from icprl_core.protocols import ExecutorError
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 WAIT_S = 0.5  # ray.wait in short slices, so that Ctrl-C is seen at once
@@ -33,11 +33,10 @@ PROBE_TIMEOUT_S = 120.0
 DEFAULT_RETRIES = 3
 
 
-class BatchesFailed(click.ClickException):
-    """Batches that failed for good after Ray's retries; the others were yielded. One line, for the user.
-
-    A `click.ClickException`, so that `icprl bench` and `icprl curate` print it as their one error line (after the
-    records of the batches that finished are written) and exit non-zero; `--resume` plays the failed batches again."""
+class BatchesFailed(ExecutorError):
+    """Batches that failed for good after Ray's retries; the others were yielded. One line, for the user: `icprl
+    bench` and `icprl curate` print it (after the records of the batches that finished are written) and exit
+    non-zero; `--resume` plays the failed batches again."""
 
 
 class Placements:

@@ -30,12 +30,11 @@ def bench_command(out: Path, *extra: str) -> list[str]:
 
 
 def records(out: Path) -> dict[tuple, dict]:
-    """The episodes of a run keyed by (env, task, run), without their timings (`timing`, or `duration_s` in records
-    of older versions): the same seed does not reproduce those; an episode twice is an error."""
+    """The episodes of a run keyed by (env, task, run), without their `timing` (the same seed does not reproduce
+    it); an episode twice is an error."""
     found: dict[tuple, dict] = {}
     for line in (out / "episodes.jsonl").read_text().splitlines():
         record = json.loads(line)
-        record.pop("duration_s", None)
         record.pop("timing", None)
         key = (record["env"], record["task_id"], record["run"])
         assert key not in found, f"episode {key} recorded twice"
