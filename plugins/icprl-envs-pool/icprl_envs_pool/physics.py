@@ -15,10 +15,29 @@ from importlib import resources
 
 import numpy as np
 
+from icprl_envs_pool import kernels
+
 STATIONARY, SPINNING, SLIDING, ROLLING, POCKETED = 0, 1, 2, 3, 4
 MAX_EVENTS = 3000  # a shot that has not settled by then is stopped where it is (balls left touching can chatter)
 _EPS_T = 1e-9  # s: events closer than this to "now" are the event just resolved
 _EPS_V = 1e-9  # m/s: slower than this counts as at rest
+_RAIL_KINDS = ("linear", "circular", "pocket")  # kernels.LINEAR, CIRCULAR, POCKET
+_compiled = kernels.AVAILABLE  # numba's kernels where they reproduce the numpy path (kernels.py), else numpy
+
+
+def use_compiled(on: bool = True) -> bool:
+    """Run event prediction and motion compiled (numba, `kernels.py`) or in numpy; both give the same floats bit
+    for bit. Returns the previous setting; ValueError (with the reason) where the compiled path is not available."""
+    global _compiled
+    if on and not kernels.AVAILABLE:
+        raise ValueError(f"the compiled solver is not available: {kernels.REASON}")
+    previous, _compiled = _compiled, on
+    return previous
+
+
+def compiled() -> bool:
+    """Whether the solver runs its compiled kernels now."""
+    return _compiled
 
 
 @dataclass(frozen=True)
@@ -290,13 +309,7 @@ def _first_entry_times(A: np.ndarray, B: np.ndarray, C: np.ndarray, rad: np.ndar
         comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
         roots = np.linalg.eigvals(comp)
     else:
-        roots = np.full((K, 4), np.nan, dtype=complex)
-        for k in range(K):
-            coeffs = np.array([a4[k], a3[k], a2[k], a1[k], a0[k]])
-            nz = np.nonzero(np.abs(coeffs) > 1e-18)[0]
-            if len(nz) and nz[0] < 4:
-                r = np.roots(coeffs[nz[0]:])
-                roots[k, : len(r)] = r
+        roots = _roots_row_by_row(np.stack([a4, a3, a2, a1, a0], axis=1))
     t = roots.real
     t = np.where(np.abs(roots.imag) <= 1e-7 * (1 + np.abs(t)), t, np.nan)
     c4, c3, c2, c1, c0 = a4[:, None], a3[:, None], a2[:, None], a1[:, None], a0[:, None]
@@ -308,6 +321,18 @@ def _first_entry_times(A: np.ndarray, B: np.ndarray, C: np.ndarray, rad: np.ndar
     df = ((4 * c4 * t + 3 * c3) * t + 2 * c2) * t + c1
     t = np.where((t > _EPS_T) & (df < 0), t, np.inf)
     return np.min(t, axis=1)
+
+
+def _roots_row_by_row(coef: np.ndarray) -> np.ndarray:
+    """(K, 4) roots of the polynomials a4 t^4 + ... + a0 (rows of coef), leading coefficients below 1e-18 dropped,
+    nan where a row has fewer than four: a batch with a degenerate row (no relative acceleration) goes this way."""
+    roots = np.full((len(coef), 4), np.nan, dtype=complex)
+    for k, coeffs in enumerate(coef):
+        nz = np.nonzero(np.abs(coeffs) > 1e-18)[0]
+        if len(nz) and nz[0] < 4:
+            r = np.roots(coeffs[nz[0]:])
+            roots[k, : len(r)] = r
+    return roots
 
 
 @dataclass
@@ -447,6 +472,9 @@ class BallSystem:
         if dt <= 0:
             return
         bp = self.phys.ball
+        if _compiled:
+            kernels.advance(self.r, self.v, self.w, self.s, dt, bp.R, bp.g, bp.u_s, bp.u_r, bp.u_sp)
+            return
         g, R = bp.g, bp.R
         spin_drop = 5 * bp.u_sp * g / (2 * R) * dt
         k_spin = 5 * bp.u_s * g / (2 * R) * dt
@@ -529,7 +557,8 @@ class BallSystem:
         self._trans = np.full(n, np.inf)
         self._pair = np.full((n, n), np.inf)
         self._rail = np.full(n, np.inf)
-        self._rail_what: list[tuple[str, int]] = [("", -1)] * n
+        self._rail_kind = np.zeros(n, dtype=np.int64)  # what the rail prediction is: kernels.LINEAR, ...
+        self._rail_k = np.full(n, -1, dtype=np.int64)  # and which segment, jaw tip or pocket
         self._predict(list(range(n)), now, geo)
         for _ in range(MAX_EVENTS):
             t_tr, t_pair, t_rail = self._trans.min(), self._pair.min(), self._rail.min()
@@ -544,8 +573,7 @@ class BallSystem:
                 event, changed = ("ball_ball", i, j), [i, j]
             else:
                 i = int(np.argmin(self._rail))
-                kind, k = self._rail_what[i]
-                event, changed = (kind, i, k), [i]
+                event, changed = (_RAIL_KINDS[self._rail_kind[i]], i, int(self._rail_k[i])), [i]
             self._advance(max(best_t - now, 0.0))
             now = max(now, best_t)
             self._resolve(event, now, result, geo.seg_n)
@@ -565,6 +593,9 @@ class BallSystem:
 
     def _predict(self, balls: list[int], now: float, geo: _Geometry) -> None:
         """Solve again the next transition, ball-ball, cushion and pocket times of `balls` (absolute times)."""
+        if _compiled:
+            self._predict_compiled(balls, now, geo)
+            return
         R = self.phys.ball.R
         A, B, trans = self._motion()
         reach_speed = np.hypot(B[:, 0], B[:, 1])
@@ -598,7 +629,7 @@ class BallSystem:
                     qC.append(d[near])
                     qR.append(np.full(len(js), 2 * R))
                     qH.append(horizon[near])
-                    qWhat += [("ball_ball", i, int(j)) for j in js]
+                    qWhat += [(kernels.BALL_BALL, i, int(j)) for j in js]
             if not mov[i]:
                 continue
             horizon = trans[i] if np.isfinite(trans[i]) else 60.0
@@ -619,7 +650,7 @@ class BallSystem:
                     m = int(np.argmin(lt))
                     if np.isfinite(lt[m]):
                         self._rail[i] = now + lt[m]
-                        self._rail_what[i] = ("linear", int(ks[m]))
+                        self._rail_kind[i], self._rail_k[i] = kernels.LINEAR, int(ks[m])
             d = self.r[i] - geo.targets
             near = np.hypot(d[:, 0], d[:, 1]) - geo.radii <= reach + 1e-9
             if near.any():
@@ -629,7 +660,8 @@ class BallSystem:
                 qC.append(d[ks])
                 qR.append(geo.radii[ks])
                 qH.append(np.full(len(ks), horizon))
-                qWhat += [("circular", i, int(c)) if c < geo.nc else ("pocket", i, int(c) - geo.nc) for c in ks]
+                qWhat += [(kernels.CIRCULAR, i, int(c)) if c < geo.nc else (kernels.POCKET, i, int(c) - geo.nc)
+                          for c in ks]
         if not qWhat:
             return
         tt = _first_entry_times(np.vstack(qA), np.vstack(qB), np.vstack(qC), np.concatenate(qR))
@@ -637,12 +669,24 @@ class BallSystem:
         for (kind, i, k), t, good in zip(qWhat, tt, ok):
             if not good or not np.isfinite(t):
                 continue
-            if kind == "ball_ball":
+            if kind == kernels.BALL_BALL:
                 a, b = (i, k) if i < k else (k, i)
                 self._pair[a, b] = min(self._pair[a, b], now + t)
             elif now + t < self._rail[i]:
                 self._rail[i] = now + t
-                self._rail_what[i] = (kind, k)
+                self._rail_kind[i], self._rail_k[i] = kind, k
+
+    def _predict_compiled(self, balls: list[int], now: float, geo: _Geometry) -> None:
+        """`_predict` in numba (kernels.py), the quartics' roots still numpy's: the same floats."""
+        bp = self.phys.ball
+        rows, comp, quartic = kernels.predict_setup(
+            self.r, self.v, self.w, self.s, np.asarray(balls, dtype=np.int64), now, self._trans, self._pair,
+            self._rail, self._rail_kind, self._rail_k, geo.p1, geo.seg_dir, geo.seg_len, geo.seg_n, geo.targets,
+            geo.radii, geo.nc, bp.R, bp.g, bp.u_s, bp.u_r, bp.u_sp, 2.0)
+        if not len(rows):
+            return
+        roots = np.linalg.eigvals(comp) if quartic else _roots_row_by_row(rows[:, :5])
+        kernels.predict_finish(rows, roots, now, self._pair, self._rail, self._rail_kind, self._rail_k)
 
     def _resolve(self, best, now: float, result: ShotResult, seg_n: np.ndarray) -> None:
         tab = self.phys.table
