@@ -24,6 +24,7 @@ from icprl_core.report import PAPER_MOCK
 PAPER = {env: (rates[1], rates[max(rates)]) for env, rates in PAPER_MOCK.items()}
 # DeepPHY's PHYRE MOCK answered 10% unparseable text; the other envs' MOCK answers always parse.
 POLICY_OPTIONS = {"phyre": ["--policy-option", "invalid_share=0.1"]}
+TIMINGS = {"timing", "duration_s"}  # what each version measures of an episode's time
 BAND = (0.5, 1.5)  # MOCK is random: a figure within half and one and a half times the paper's (±2 points) is in band
 SLACK = 2.0
 
@@ -39,15 +40,30 @@ def bench(python: str, env: str, runs: int, workers: int, seed: int, out: Path) 
     return wall, json.loads((out / "summary.json").read_text())[env]
 
 
-def records(out: Path) -> list[str]:
-    """The episodes as comparable text: everything but how long they took."""
-    lines = []
+def records(out: Path) -> dict[tuple, dict]:
+    """The episodes of a run by (env, task, run)."""
+    found = {}
     for line in (out / "episodes.jsonl").read_text().splitlines():
         record = json.loads(line)
-        record.pop("duration_s", None)
-        record.pop("timing", None)
-        lines.append(json.dumps(record, sort_keys=True))
-    return sorted(lines)
+        found[(record["env"], record["task_id"], record["run"])] = record
+    return found
+
+
+def same_records(ours: Path, theirs: Path) -> tuple[bool, set[str]]:
+    """Whether both runs wrote the same episodes, field for field wherever both versions have the field (timings
+    aside: the same seed does not reproduce them); and the fields only one version writes."""
+    one_sided: set[str] = set()
+
+    def same(a, b, path: str) -> bool:
+        if isinstance(a, dict) and isinstance(b, dict):
+            one_sided.update(f"{path}/{k}" for k in set(a) ^ set(b))
+            return all(same(a[k], b[k], f"{path}/{k}") for k in set(a) & set(b) - TIMINGS)
+        if isinstance(a, list) and isinstance(b, list):
+            return len(a) == len(b) and all(same(x, y, f"{path}[]") for x, y in zip(a, b))
+        return a == b
+
+    a, b = records(ours), records(theirs)
+    return a.keys() == b.keys() and all(same(a[k], b[k], "") for k in a), one_sided - {f"/{t}" for t in TIMINGS}
 
 
 def in_band(value: float, paper: float) -> bool:
@@ -69,6 +85,7 @@ def main() -> None:
     if args.baseline_python:
         pythons["baseline"] = args.baseline_python
     walls = {label: 0.0 for label in pythons}
+    added: set[str] = set()
     print(f"MOCK, whole test splits, {args.runs} runs, --workers {args.workers}, seed {args.seed}; runs in {root}")
     print(f"{'env':<11} {'episodes':>8} {'S.R.@1':>15} {'S.R.@K':>18} {'paper @1 / @K':>15}  band  "
           f"{'wall s':>7} {'sim':>5} {'render':>6} {'model':>5} {'other':>5}" + ("  baseline s  same records"
@@ -98,11 +115,15 @@ def main() -> None:
                 + " ".join(f"{100 * s:4.0f}%" for s in (*shares, other)))
         if args.baseline_python:
             base_wall, _, base_out = results["baseline"]
-            line += f"  {base_wall:10.1f}  {'yes' if records(out) == records(base_out) else 'NO'}"
+            same, one_sided = same_records(out, base_out)
+            added.update(one_sided)
+            line += f"  {base_wall:10.1f}  {'yes' if same else 'NO'}"
         print(line)
     print(f"wall time, all envs: {walls['this checkout']:.1f} s" + (
         f"; baseline {walls['baseline']:.1f} s ({walls['baseline'] / walls['this checkout']:.2f}x as long)"
         if args.baseline_python else "; baseline not run (give --baseline-python)"))
+    if added:
+        print(f"fields written by one version only (not compared): {', '.join(sorted(added))}")
 
 
 if __name__ == "__main__":
