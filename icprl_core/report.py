@@ -99,33 +99,79 @@ def markdown_table(runs: list[dict[str, Any]], paper_mock: bool = True) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _y_top(values: list[float]) -> float:
+    """A sane top for a percent axis: above the highest mean + std with some room, at least 10 %, at most 100 %."""
+    import math
+
+    highest = max(values, default=0.0)
+    return float(min(100.0, max(10.0, 10.0 * math.ceil(highest * 1.1 / 10.0))))
+
+
 def plot_png(runs: list[dict[str, Any]]) -> bytes:
-    """Success rate vs attempts: one panel per env, one curve per agent configuration."""
+    """Success rate (%) vs attempts: one panel per multi-attempt env with a curve per agent configuration, and one
+    panel of bars for the one-attempt envs (Kinetix, Angry Birds, Cut the Rope: a curve would be a single dot), a bar
+    per env and agent with the std over runs as error bars. Every y axis runs from 0 % to a top fitted to the data."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    def last_k(s: dict[str, Any]) -> int:
+        return max(int(k) for k in s["success_rate_at"])
+
+    def point(s: dict[str, Any], k: int) -> tuple[float, float]:
+        return 100 * s["success_rate_at"][str(k)], 100 * (s["success_rate_at_std"].get(str(k)) or 0.0)
+
     envs = sorted({env for run in runs for env in run})
-    cols = min(3, max(1, len(envs)))
-    rows = (len(envs) + cols - 1) // cols
+    single = [env for env in envs if all(last_k(run[env]) == 1 for run in runs if env in run)]
+    curves = [env for env in envs if env not in single]
+    panels = len(curves) + (1 if single else 0)
+    cols = min(3, max(1, panels))
+    rows = (panels + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
-    for ax, env in zip(axes.flat, envs):
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    labels = list(dict.fromkeys(agent_label(s) for run in runs for s in run.values()))
+    color = {label: colors[i % len(colors)] for i, label in enumerate(labels)}
+    flat = list(axes.flat)
+    for ax, env in zip(flat, curves):
+        tops = []
         for run in runs:
             if env not in run:
                 continue
             s = run[env]
-            ks = sorted(int(k) for k in s["success_rate_at"])
-            ys = [100 * s["success_rate_at"][str(k)] for k in ks]
-            errs = [100 * (s["success_rate_at_std"].get(str(k)) or 0.0) for k in ks]
-            ax.errorbar(ks, ys, yerr=errs, marker="o", ms=3, capsize=2, label=agent_label(s))
+            ks = list(range(1, last_k(s) + 1))
+            ys, errs = zip(*(point(s, k) for k in ks))
+            tops += [y + e for y, e in zip(ys, errs)]
+            ax.errorbar(ks, ys, yerr=errs, marker="o", ms=3, capsize=2, label=agent_label(s),
+                        color=color[agent_label(s)])
         ax.set_title(env)
         ax.set_xlabel("attempts")
+        ax.set_ylim(0, _y_top(tops))
+    if single:
+        ax = flat[len(curves)]
+        width = 0.8 / max(1, len(runs))
+        tops = []
+        for i, run in enumerate(runs):
+            xs, ys, errs = [], [], []
+            for x, env in enumerate(single):
+                if env in run:
+                    y, e = point(run[env], 1)
+                    xs.append(x + (i - (len(runs) - 1) / 2) * width)
+                    ys.append(y)
+                    errs.append(e)
+            if xs:
+                label = agent_label(next(iter(run.values())))
+                ax.bar(xs, ys, width=width, yerr=errs, capsize=3, label=label, color=color[label])
+                tops += [y + e for y, e in zip(ys, errs)]
+        ax.set_xticks(range(len(single)), single)
+        ax.set_title("one-attempt envs")
+        ax.set_xlabel("S.R. of the single attempt")
+        ax.set_ylim(0, _y_top(tops))
+    for ax in flat[:panels]:
         ax.set_ylabel("success rate (%)")
-        ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    for ax in list(axes.flat)[len(envs) :]:
+    for ax in flat[panels:]:
         ax.axis("off")
     fig.tight_layout()
     buffer = io.BytesIO()
