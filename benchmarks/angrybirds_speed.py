@@ -1,7 +1,7 @@
 """Shots simulated per second on one core, without rendering, over the 34 test levels (MOCK shots, seeded).
 
-Baseline: the real game plays in real time (DeepPHY drives Angry Birds by screen clicks), i.e. one shot takes as many
-wall-clock seconds as it takes simulated seconds to settle; the script prints that rate next to ours. Run:
+No baseline is measured: the real game (Science Birds, which DeepPHY drives by screen clicks) is not run here. The
+script prints ours alone, with the simulated seconds a shot takes to come to rest in our own simulator. Run:
     python benchmarks/angrybirds_speed.py [--episodes 3]
 """
 
@@ -38,8 +38,9 @@ def main() -> None:
     print(f"{shots} shots, {steps} physics steps of 0.02 s, {cpu:.2f} CPU s on one core")
     print(f"shots simulated per second (no rendering): {shots / cpu:.1f}")
     print(f"physics steps per second: {steps / cpu:.0f}")
-    print(f"baseline, the game in real time: {shots / sim_seconds:.3f} shots/s "
-          f"({sim_seconds / shots:.2f} simulated s per shot until at rest); speed-up {sim_seconds / cpu:.0f}x")
+    print(f"simulated s per CPU s: {sim_seconds / cpu:.0f} ({sim_seconds / shots:.2f} simulated s per shot until at rest, "
+          "in our simulator)")
+    print("baseline: none measured (the real game is not run here)")
 
 
 if __name__ == "__main__":

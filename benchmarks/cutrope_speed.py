@@ -1,7 +1,7 @@
 """Speed of the `cutrope` simulator: simulated seconds per wall second on one core, without rendering.
 
-Baseline: the real game, which DeepPHY drives on screen in real time (1 simulated second per wall second).
-Each of the shipped levels is played with its recorded solution, then left to run to the end of its 10 actions'
+No baseline is measured: the real game (which DeepPHY drives on screen, in real time) is not run here; the script
+prints ours alone. Each of the shipped levels is played with its recorded solution, then left to run to the end of its 10 actions'
 longest wait; the physics alone is timed (no rendering, no keyframes).
 
     nice -n 15 python benchmarks/cutrope_speed.py [--levels N]
@@ -45,7 +45,7 @@ def main() -> None:
     print(f"simulated {simulated:.1f} s in {wall:.2f} s wall: {simulated / wall:.0f} simulated s per wall s")
     print(f"({cpu:.2f} s of this process's CPU time: {simulated / cpu:.0f} simulated s per CPU s; the two differ when"
           " the core is shared)")
-    print("baseline: the real game in DeepPHY runs in real time, 1 simulated s per wall s")
+    print("baseline: none measured (the real game is not run here; played on screen it runs in real time)")
 
 
 if __name__ == "__main__":

@@ -2,10 +2,12 @@
 
 Workload (the reference README's): the 40 official games x 15 s at 60 fps with no clicks, the success test after
 every step. Baseline: the original simulator (pip `iphyre` 0.2.3, which needs pymunk 6, so it runs in its own virtual
-environment, `--original-python`), both its batch `IPHYRE.simulate` call and the per-step `env.step` loop that
-DeepPHY uses; the rounds alternate ours / original so that both see the same machine load.
+environment, `--baseline-python`), both its batch `IPHYRE.simulate` call and the per-step `env.step` loop that
+DeepPHY uses, on the same games in the same invocation; the rounds alternate ours / original so that both see the same
+machine load. Prints each rate (best and median of the rounds) and ours as a multiple of each of the original's
+(medians). Without `--baseline-python` ours is printed alone and the last line says that the baseline was not run.
 
-    python benchmarks/iphyre_speed.py [--rounds 3] [--original-python VENV/bin/python]
+    python benchmarks/iphyre_speed.py [--rounds 3] [--baseline-python VENV/bin/python]
 """
 
 from __future__ import annotations
@@ -44,7 +46,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reference", help="default: the one reference_path finds")
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--original-python", help="python of a virtualenv with iphyre==0.2.3 and pymunk 6")
+    parser.add_argument("--baseline-python", "--original-python", dest="original_python",
+                        help="python of a virtualenv with iphyre==0.2.3 and pymunk 6")
     args = parser.parse_args()
     reference_file = args.reference or reference_path("iphyre", "games_and_solutions_dev.json")
     if reference_file is None:
@@ -58,16 +61,22 @@ def main() -> None:
             results["original env.step loop"].append(original(args.original_python, "step"))
     print(f"workload: {len(games)} official games x {MAX_TIME:g} s at {FPS} fps, no clicks, no rendering, one core")
     print(f"machine load (1-min average) at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    medians = {}
     for name, values in results.items():
         if values:
             wall = sorted(v[0] for v in values)
             cpu = sorted(v[1] for v in values)
+            medians[name] = (wall[len(wall) // 2], cpu[len(cpu) // 2])
             print(
                 f"{name:24s} simulated s per wall s: best {wall[-1]:7.0f} median {wall[len(wall) // 2]:7.0f};"
                 f"  per CPU s: best {cpu[-1]:7.0f} median {cpu[len(cpu) // 2]:7.0f}"
             )
     if not args.original_python:
-        print("original: not measured (give --original-python); the issue quotes ~4,000 (simulate), ~320 (step loop)")
+        print("baseline (the original iphyre): not run; give --baseline-python VENV/bin/python")
+        return
+    for name in ("original simulate", "original env.step loop"):
+        wall, cpu = (a / b for a, b in zip(medians["ours"], medians[name]))
+        print(f"ours is {wall:.1f}x the rate of the {name} per wall s ({cpu:.1f}x per CPU s), medians of the same rounds")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,10 @@ def main() -> None:
     if path is None:
         raise SystemExit("no reference rollouts here: pass --reference PATH or set ICPRL_REFERENCE")
     reference = json.loads(path.read_text())
-    env = KinetixEnv(task_set="official", level_dir=args.level_dir, record_keyframes=False, render_mode=None)
+    try:
+        env = KinetixEnv(task_set="official", level_dir=args.level_dir, record_keyframes=False, render_mode=None)
+    except FileNotFoundError as exc:
+        raise SystemExit(str(exc)) from None
 
     agree, total, agree_real_wins, real_wins = defaultdict(int), defaultdict(int), 0, 0
     ours_rate, real_rate_dev = defaultdict(list), defaultdict(list)

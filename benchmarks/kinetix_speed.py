@@ -1,9 +1,11 @@
 """Speed of the pymunk Kinetix world: environment steps per second on one core, without rendering, over the 74
-official levels (random actions held for 16 steps, as DeepPHY drives it), per size. Baseline: real Kinetix on one
-core of this machine, about 650 steps/s in a Python loop of its jitted step and 2,500 when the whole episode is one
-compiled scan (the reference README); target >= 5,000 on small and medium levels. Steps per CPU second of this
-process (`time.process_time`) are the per-core figure; wall-clock steps per second are printed too, and fall below it
-when other processes share the core.
+official levels (random actions held for 16 steps, as DeepPHY drives it), per size; target >= 5,000 on small and
+medium levels. Steps per CPU second of this process (`time.process_time`) are the per-core figure; wall-clock steps
+per second are printed too, and fall below it when other processes share the core.
+
+No baseline is run: real Kinetix (jax) is not driven by this script, so it prints ours alone and says so. The
+reference data's README timed real Kinetix separately, on four levels, not on this workload (311-656 steps/s in a
+Python loop of its jitted step, 703-2,469 as one compiled scan); that is context, not a ratio.
 
     python benchmarks/kinetix_speed.py [--level-dir PATH] [--episodes 3]
 """
@@ -29,7 +31,10 @@ def main() -> None:
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
-    levels = OfficialLevels(args.level_dir or official_level_dir())
+    level_dir = args.level_dir or official_level_dir()
+    if level_dir is None:
+        parser.error("needs the official Kinetix levels: pip install --no-deps kinetix-env, or --level-dir PATH")
+    levels = OfficialLevels(level_dir)
     steps, seconds, cpu = defaultdict(int), defaultdict(float), defaultdict(float)
     for index, task_id in enumerate(levels.index.ids("test")):
         level = levels.level(task_id)
@@ -57,8 +62,8 @@ def main() -> None:
         print(f"  {size}: {steps[size] / cpu[size]:8.0f} steps per CPU second ({steps[size] / seconds[size]:.0f} per wall "
               f"second) over {steps[size]} steps  (target >= 5,000 on s, m)")
     total = sum(steps.values()) / sum(cpu.values())
-    print(f"  all: {total:8.0f} steps per CPU second; baseline real Kinetix one core: ~650 (Python loop of jitted step), "
-          "~2,500 (one compiled scan)")
+    print(f"  all: {total:8.0f} steps per CPU second")
+    print("baseline real Kinetix: not run by this script (no same-run ratio)")
 
 
 if __name__ == "__main__":

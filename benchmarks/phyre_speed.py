@@ -2,8 +2,9 @@
 
 Times are this process's CPU time (the machine is shared, so wall time would measure the neighbours).
 Baseline: a bare Box2D loop that builds the same world (same bodies, same ball) and steps it exactly as many steps as
-our run took, with no goal test, no early-stop test and no action checks. Targets: >= 300 simulations/s and at most
-1.5x the bare loop's time.
+our run took, with no goal test, no early-stop test and no action checks, measured in the same run on the same
+(task, action) pairs. Prints both rates, ours as a share of the bare loop's rate, and the time ratio. Targets:
+>= 300 simulations/s and at most 1.5x the bare loop's time (at least 0.67x its rate).
 
     nice -n 15 python benchmarks/phyre_speed.py [--reference PATH] [--tasks-per-template 4] [--actions 5]
 """
@@ -75,7 +76,8 @@ def main() -> None:
     print(f"{n} complete simulations over {len(chosen)} reference dev scenes, {steps / n:.0f} steps on average")
     print(f"phyre simulator: {n / ours:.0f} simulations/s ({ours:.2f} s)")
     print(f"bare Box2D loop (baseline): {n / bare:.0f} simulations/s ({bare:.2f} s)")
-    print(f"ratio ours / bare: {ours / bare:.2f}x (target <= 1.5x; >= 300 simulations/s)")
+    print(f"ours runs at {bare / ours:.2f}x the bare loop's rate (takes {ours / bare:.2f}x its time; target <= 1.5x "
+          "the time, >= 300 simulations/s)")
 
 
 if __name__ == "__main__":

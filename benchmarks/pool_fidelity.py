@@ -4,7 +4,7 @@ Prints: the share of cases where both outcomes agree (object ball pocketed or no
 same share over the cases where pooltool pockets the object ball, and each outcome alone; then, as a harder check,
 the share of reference MOCK shots (full tables) whose pocketed set we reproduce exactly.
 
-    python benchmarks/pool_fidelity.py [--reference ../shared/reference/pooltool] [--mock-shots 300]
+    python benchmarks/pool_fidelity.py [--reference DIR] [--mock-shots 300]
 """
 
 from __future__ import annotations
@@ -13,10 +13,9 @@ import argparse
 import json
 from pathlib import Path
 
+from icprl_core.testing import reference_path
 from icprl_envs_pool.physics import BallSystem, default_physics
 from icprl_envs_pool.rules import judge
-
-REFERENCE = Path(__file__).resolve().parents[2] / "shared/reference/pooltool"  # real pooltool's data, dev half
 
 
 def single_shots(path: Path) -> None:
@@ -63,12 +62,15 @@ def mock_shots(path: Path, limit: int) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--reference", type=Path, default=REFERENCE)
+    parser.add_argument("--reference", type=Path, help="real pooltool's data, dev half (default: ../shared)")
     parser.add_argument("--mock-shots", type=int, default=300)
     args = parser.parse_args()
-    single_shots(args.reference / "single_shots_dev.json")
+    reference = args.reference or reference_path("pooltool")
+    if reference is None or not (reference / "single_shots_dev.json").exists():
+        parser.error("needs the pooltool reference data (single_shots_dev.json): give --reference DIR")
+    single_shots(reference / "single_shots_dev.json")
     if args.mock_shots > 0:
-        mock_shots(args.reference / "mock_runs_dev.json", args.mock_shots)
+        mock_shots(reference / "mock_runs_dev.json", args.mock_shots)
 
 
 if __name__ == "__main__":

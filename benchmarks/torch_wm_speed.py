@@ -1,6 +1,12 @@
 """Torch world model on one core: queries per second with and without batching, and the cost of one PUCT decision
 (S = B = 32, perturbation strategy with J = 12 neighbors) — the shipped checkpoint's architecture, random weights
-(the cost does not depend on them). Baseline: the same queries one call each.
+(the cost does not depend on them).
+
+Workload: the projectile test env (`tests/plugins/icprl-testenv`, task toss-01), whose codec has only 25 actions, so
+a decision's 32 samples and their neighbours are few distinct actions to score (the script prints the world-model
+queries per decision); on an env with a larger action space a decision asks for more and costs more. Baseline for
+the queries/s: the same 256 queries one call each, in the same run. The PUCT decision's cost has no baseline (a cost,
+not a ratio).
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ def main() -> None:
     for i in range(0, QUERIES, 64):
         wm.predict(queries[i : i + 64])
     batched = QUERIES / (time.perf_counter() - t)
+    print(f"toss test env ({len(texts)} actions), {QUERIES} queries, one torch thread")
     print(f"queries/s, one per call (baseline): {single:.1f}")
     print(f"queries/s, batches of 64:          {batched:.1f}  ({batched / single:.1f}x)")
 
@@ -60,8 +67,8 @@ def main() -> None:
         record = drive([play_episode(env, job, agent, names)], MockPolicy(), wm)[0]
         decisions += len(record.attempts)
     per = (time.perf_counter() - started) / decisions
-    print(f"one PUCT decision (S = B = 32, J = 12): {1e3 * per:.1f} ms, world-model queries per decision: "
-          f"{record.attempts[0].search[0]['world_model_queries']}")
+    print(f"one PUCT decision (S = B = 32, J = 12) on the {len(texts)}-action test env: {1e3 * per:.1f} ms, "
+          f"world-model queries per decision: {record.attempts[0].search[0]['world_model_queries']}")
 
 
 if __name__ == "__main__":
