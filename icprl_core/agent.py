@@ -1,7 +1,8 @@
 """The ICPRL agent at one decision point: policy-only, or policy samples + world-model-scored PUCT root search.
 
 A decision is a generator that yields model calls (`PolicyCall`, `ModelCall`) and receives their replies, so that the
-runner can batch the calls of many episodes into one model call (batch-first policies and world models).
+runner can batch the calls of many episodes into one model call (batch-first policies and world models). Its usage
+is the sum of what its replies carry (`models.usage_of`: policy samples and world-model predictions).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from icprl_core.models import DecisionRequest, Prediction, SearchConfig, WorldModelQuery
+from icprl_core.models import DecisionRequest, Prediction, SearchConfig, Usage, WorldModelQuery, total_usage, usage_of
 from icprl_core.protocols import InvalidAction, ScoringStrategy
 from icprl_core.search import candidates_from_samples, puct_steps
 from icprl_core.seeds import derive_seed
@@ -33,6 +34,7 @@ class ModelCall:
 class Decision:
     text: str
     search: dict[str, Any] | None = None
+    usage: Usage | None = None
 
 
 Call = PolicyCall | ModelCall
@@ -58,11 +60,14 @@ class Agent:
     def decide(self, request: DecisionRequest) -> DecisionGen:
         if self.strategy is None:
             samples = yield PolicyCall(request, 1)
-            return Decision(samples[0])
+            return Decision(samples[0], usage=total_usage(map(usage_of, samples)))
         samples = yield PolicyCall(request, self.config.samples)
-        return (yield from self._search(request, samples))
+        spent: list[Usage | None] = [usage_of(s) for s in samples]
+        decision = yield from self._search(request, samples, spent)
+        decision.usage = total_usage(spent)
+        return decision
 
-    def _search(self, request: DecisionRequest, samples: list[str]) -> DecisionGen:
+    def _search(self, request: DecisionRequest, samples: list[str], spent: list[Usage | None]) -> DecisionGen:
         codec, config, strategy = request.codec, self.config, self.strategy
         parsed = [canonical(codec, s) for s in samples]  # each sample parsed once
         found = candidates_from_samples(parsed)
@@ -81,12 +86,12 @@ class Agent:
 
         # The first scoring of every candidate goes to the world model in one batch (candidates and neighbors together);
         # a candidate scored again (stochastic strategies draw new queries) is asked when the search wants it.
-        yield from self._fetch(request, [q for i in range(len(actions)) for q in plan(i, 0)], cache, failures)
+        yield from self._fetch(request, [q for i in range(len(actions)) for q in plan(i, 0)], cache, failures, spent)
         steps = puct_steps(found.prior, config.budget, config.c_puct)
         try:
             i, k = next(steps)
             while True:
-                yield from self._fetch(request, plan(i, k), cache, failures)
+                yield from self._fetch(request, plan(i, k), cache, failures, spent)
                 i, k = steps.send(self._combine(plan(i, k), cache))
         except StopIteration as done:
             result = done.value
@@ -117,8 +122,10 @@ class Agent:
         queries: list[tuple[str, float]],
         cache: dict[tuple[str, float], float],
         failures: list[tuple[str, float]],
+        spent: list[Usage | None],
     ) -> Generator[Call, Any, None]:
-        """Ask the world model for the queries not answered yet in this decision (repeated queries are not recomputed)."""
+        """Ask the world model for the queries not answered yet in this decision (repeated queries are not recomputed);
+        their usage goes to `spent`."""
         todo = list(dict.fromkeys(key for key in map(self._key, queries) if key not in cache))
         if not todo:
             return
@@ -129,5 +136,6 @@ class Agent:
         predictions: list[Prediction] = yield ModelCall(calls)
         for query, prediction in zip(todo, predictions):
             cache[query] = float(prediction.p_succ)
+            spent.append(usage_of(prediction))
             if prediction.failed:
                 failures.append(query)

@@ -11,7 +11,7 @@ import click
 
 from icprl_core.bench import BenchConfig, BenchError, default_out, run_bench
 from icprl_core.curate import CurateConfig
-from icprl_core.models import AgentConfig, SearchConfig
+from icprl_core.models import AgentConfig, SearchConfig, Usage, total_usage
 from icprl_core.plugins import KINDS, RegistryError, registry
 from icprl_core.protocols import ExecutorError
 
@@ -216,7 +216,19 @@ def bench(**o: Any) -> None:
             rates += f"  S.R.@{k} {100 * s['success_rate_at'][str(k)]:.2f}%"
         click.echo(f"{env}: {rates}  ({s['episodes']} episodes, {s['runs']} runs{errors})")
     click.echo(time_split(summary))
+    if spent := usage_line(summary):
+        click.echo(spent)
     click.echo(f"results in {out}/ (episodes.jsonl, summary.json, summary.md, success_vs_attempts.png)")
+
+
+def usage_line(summary: dict[str, Any]) -> str | None:
+    """One line: the run's tokens, replayed responses and cost, or None when no model reported usage."""
+    spent = total_usage(Usage.model_validate(s.get("usage") or {}) for s in summary.values()) or Usage()
+    if not (spent.tokens_in or spent.tokens_out or spent.replayed):
+        return None
+    cost = f", cost ${spent.cost:.4f}" if spent.cost is not None else ""
+    return (f"tokens: {spent.tokens_in:,} in ({spent.cached:,} cached), {spent.tokens_out:,} out; "
+            f"{spent.replayed:,} responses replayed from the cache{cost}")
 
 
 def time_split(summary: dict[str, Any]) -> str:

@@ -12,7 +12,9 @@ from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
+
+from icprl_core.models import Usage, total_usage
 
 
 TIMES = ("worker_s", "simulate_s", "render_s", "model_s")
@@ -32,6 +34,8 @@ class EnvSummary(BaseModel):
     timing: dict[str, float] = {}
     """Seconds summed over the episodes (`models.Timing`: worker, simulate, render, model) and, from `icprl bench`,
     `wall_s`: the invocation's elapsed time until the env's last episode finished."""
+    usage: Usage = Field(default_factory=Usage)
+    """Tokens, replayed responses and cost summed over the episodes' attempts (zero when the models report none)."""
 
 
 def success_rate_at(records: Sequence[Any], max_attempts: int) -> list[float]:
@@ -82,6 +86,7 @@ def summarize_env(records: Sequence[Any]) -> EnvSummary:
         auccess=auccess([rates[str(k)] for k in range(1, max_attempts + 1)]),
         errors=sum(1 for r in records if r.error),
         timing={key: sum(getattr(r.timing, key) for r in records) for key in TIMES},
+        usage=total_usage(a.usage for r in records for a in r.attempts) or Usage(),
     )
 
 

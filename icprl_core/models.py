@@ -6,6 +6,7 @@ records go out as JSON lines and summaries.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -54,6 +55,63 @@ class Observation(BaseModel):
     """The scene as the attempt began, for multi-step envs whose live image changes within an attempt."""
 
 
+class Usage(BaseModel):
+    """What model calls spent: tokens in (prompt, `cached` among them: the provider's prompt cache), tokens out
+    (completion), `replayed` responses read from a client's own response cache (a resumed or repeated run: paid
+    for before, so their tokens are not counted again), and `cost` in USD when the backend was given prices."""
+
+    tokens_in: int = 0
+    tokens_out: int = 0
+    cached: int = 0
+    replayed: int = 0
+    cost: float | None = None
+
+    def __add__(self, other: Usage) -> Usage:
+        costs = [c for c in (self.cost, other.cost) if c is not None]
+        return Usage(
+            tokens_in=self.tokens_in + other.tokens_in,
+            tokens_out=self.tokens_out + other.tokens_out,
+            cached=self.cached + other.cached,
+            replayed=self.replayed + other.replayed,
+            cost=sum(costs) if costs else None,
+        )
+
+    def priced(self, price_in: float | None, price_out: float | None, price_cached: float | None = None) -> Usage:
+        """A copy with `cost` from prices in USD per million tokens (cached prompt tokens at `price_cached`, else at
+        `price_in`); unchanged when neither price is set."""
+        if price_in is None and price_out is None:
+            return self
+        price_in, price_out = float(price_in or 0.0), float(price_out or 0.0)
+        cached_price = price_in if price_cached is None else float(price_cached)
+        fresh_in = self.tokens_in - self.cached
+        cost = (fresh_in * price_in + self.cached * cached_price + self.tokens_out * price_out) / 1e6
+        return self.model_copy(update={"cost": cost})
+
+
+def total_usage(usages: Iterable[Usage | None]) -> Usage | None:
+    """The sum of the usages given, None when none was (models that report no usage: MOCK, the oracle)."""
+    found = [u for u in usages if u is not None]
+    return sum(found[1:], found[0]) if found else None
+
+
+class Answer(str):
+    """A policy's answer text with the usage of the call that produced it. A policy may return these in place of
+    plain strings; the samples of one request sum to the request's usage (a backend that is billed per request puts
+    it on the request's first sample)."""
+
+    usage: Usage | None
+
+    def __new__(cls, text: str, usage: Usage | None = None) -> Answer:
+        answer = super().__new__(cls, text)
+        answer.usage = usage
+        return answer
+
+
+def usage_of(answer: Any) -> Usage | None:
+    """The usage an answer or prediction carries, None for a plain string or a model that reports none."""
+    return getattr(answer, "usage", None)
+
+
 class StepRecord(BaseModel):
     """One action inside an attempt, as the results file keeps it."""
 
@@ -64,6 +122,8 @@ class StepRecord(BaseModel):
     solved: bool = False
     progress: float = 0.0
     info: dict[str, Any] = Field(default_factory=dict)
+    usage: Usage | None = None
+    """The decision's model calls: policy samples and world-model predictions (None when the models report none)."""
 
 
 class AttemptRecord(BaseModel):
@@ -78,6 +138,8 @@ class AttemptRecord(BaseModel):
     outcome: str = ""
     steps: list[StepRecord] | None = None
     search: list[dict[str, Any]] | None = None
+    usage: Usage | None = None
+    """The sum of its decisions' usage (None when the models report none)."""
 
 
 class HistoryEntry(BaseModel):
@@ -136,6 +198,7 @@ class Prediction(BaseModel):
     p_succ: float = Field(ge=0.0, le=1.0)
     text: str = ""
     failed: bool = False
+    usage: Usage | None = None
 
 
 class Score(BaseModel):

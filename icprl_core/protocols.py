@@ -95,7 +95,8 @@ class Environment(Protocol):
 
 @runtime_checkable
 class Policy(Protocol):
-    """Batch-first: one call answers many episodes' decisions, `n` action texts each."""
+    """Batch-first: one call answers many episodes' decisions, `n` action texts each. A text may be a
+    `models.Answer`, a `str` that carries the usage (tokens, cost) of the call that produced it."""
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]: ...
 
@@ -106,7 +107,8 @@ class WorldModel(Protocol):
 
     Optional class attributes: `uses_images = False` (the runner draws nothing for it: observations carry the text
     state and blank images, and no keyframes are drawn) and `uses_temperature = False`
-    (its answer does not depend on the temperature, so the agent asks each action once per decision).
+    (its answer does not depend on the temperature, so the agent asks each action once per decision). A prediction
+    may carry the usage (tokens, cost) of its call in `Prediction.usage`.
     """
 
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]: ...

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from icprl_core.metrics import EnvSummary, summarize_env
+from icprl_core.models import Usage
 from icprl_core.results import EPISODES, ResultsFile, atomic_write
 
 SUMMARY_JSON = "summary.json"
@@ -96,7 +97,21 @@ def markdown_table(runs: list[dict[str, Any]], paper_mock: bool = True) -> str:
             lines.append(
                 f"| {agent_label(s)} | {env} | {s['episodes']} | {s['runs']} | {avg} | {auc} | {s.get('errors', 0)} |"
             )
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + usage_table(runs)) + "\n"
+
+
+def usage_table(runs: list[dict[str, Any]]) -> list[str]:
+    """Tokens and cost per agent and env (the lines of a Markdown table), none when no model reported usage."""
+    rows = [(s, Usage.model_validate(s.get("usage") or {}), env) for run in runs for env, s in sorted(run.items())]
+    if not any(u.tokens_in or u.tokens_out or u.replayed for _, u, _ in rows):
+        return []
+    lines = ["", "| Agent | Env | Tokens in | Cached in | Tokens out | Replayed responses | Cost (USD) |",
+             "|---|---|---|---|---|---|---|"]
+    for s, u, env in rows:
+        cost = f"{u.cost:.4f}" if u.cost is not None else "–"
+        lines.append(f"| {agent_label(s)} | {env} | {u.tokens_in:,} | {u.cached:,} | {u.tokens_out:,} | {u.replayed:,} "
+                     f"| {cost} |")
+    return lines
 
 
 def _y_top(values: list[float]) -> float:

@@ -26,6 +26,7 @@ from icprl_core.models import (
     Observation,
     StepRecord,
     Timing,
+    total_usage,
 )
 from icprl_core.plugins import registry
 from icprl_core.seeds import derive_seed
@@ -102,6 +103,7 @@ def play_episode(
                     solved=info["solved"],
                     progress=info["progress"],
                     info=_json_safe(info),
+                    usage=decision.usage,
                 )
             )
             if decision.search is not None:
@@ -123,6 +125,7 @@ def play_episode(
             outcome=outcome_text(info),
             steps=steps if multi else None,
             search=searches or None,
+            usage=total_usage(st.usage for st in steps),
         )
         attempts.append(attempt)
         if solved or game_over:

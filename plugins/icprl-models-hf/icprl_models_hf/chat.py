@@ -18,6 +18,7 @@ import transformers
 from PIL import Image
 from transformers import AutoImageProcessor, AutoModelForImageTextToText, AutoProcessor, AutoTokenizer, LogitsProcessor
 
+from icprl_core.models import Answer, Usage
 from icprl_core.prompting import Prompt
 from icprl_core.seeds import derive_seed
 
@@ -330,11 +331,17 @@ class ChatModel:
         top_p: float,
         max_new_tokens: int,
         seeds: Sequence[int | None] | None = None,
-    ) -> list[list[str]]:
+    ) -> list[list[Answer]]:
         """n sampled replies per prompt (batched across prompts, one seed per prompt); temperature 0 is greedy; a
-        list of temperatures gives one per prompt."""
-        ids = self.generate_ids(prompts, n, temperature, top_p, max_new_tokens, seeds)
-        return [[self.tokenizer.decode(row, skip_special_tokens=True) for row in rows] for rows in ids]
+        list of temperatures gives one per prompt. Each reply is an `Answer` with its token counts: its generated
+        tokens (end-of-turn excluded) and, on a prompt's first reply, the prompt's tokens (image tokens included)."""
+        encoded = [self.encode(p, reserve=max_new_tokens) for p in prompts]
+        ids = self.generate_ids(prompts, n, temperature, top_p, max_new_tokens, seeds, encoded=encoded)
+        return [
+            [Answer(self.tokenizer.decode(row, skip_special_tokens=True),
+                    Usage(tokens_in=len(e.ids) if j == 0 else 0, tokens_out=len(row))) for j, row in enumerate(rows)]
+            for e, rows in zip(encoded, ids)
+        ]
 
     def save(self, out: pathlib.Path) -> None:
         """Weights (safetensors) with the tokenizer, image processor and chat template: a folder `ChatModel` loads."""

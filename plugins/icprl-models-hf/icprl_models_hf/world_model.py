@@ -9,7 +9,8 @@ The prediction text before it is sampled at τ, so p̂ varies between samples (t
 penalizes) as the paper's sampled JSON does, and it is differentiable, so BCE can train it. Temperature 0 decodes the
 text greedily and reads p̂ at τ = 1. `p_succ_from="written"` reports the number the model wrote instead (for
 zero-shot use of an untrained instruct model). A reply without a usable JSON object is a counted failure with the
-neutral p_succ 0.5.
+neutral p_succ 0.5. Each prediction carries its token counts (prompt and generated tokens; the forward pass that
+reads p̂ is not counted), with a cost when `price_in`/`price_out` (USD per million tokens) are given.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 
 import torch
 
-from icprl_core.models import Prediction, WorldModelQuery
+from icprl_core.models import Prediction, Usage, WorldModelQuery
 from icprl_core.prompting import wm_prompt
 from icprl_models_hf.chat import BadOption, ChatModel, Encoded
 
@@ -107,6 +108,8 @@ class HFWorldModel:
         p_succ_from: str = "label",
         max_context: int | None = None,
         batch_size: int | None = None,
+        price_in: float | None = None,
+        price_out: float | None = None,
     ) -> None:
         if p_succ_from not in ("label", "written"):
             raise BadOption(f"p_succ_from must be 'label' or 'written', got {p_succ_from!r}")
@@ -116,6 +119,7 @@ class HFWorldModel:
         self.top_p = float(top_p)
         self.p_succ_from = p_succ_from
         self.batch_size = int(batch_size) if batch_size else None
+        self.prices = (price_in, price_out)
         self.queries = 0
         self.failures = 0
 
@@ -139,7 +143,10 @@ class HFWorldModel:
             encoded=encoded,
         )
         texts = [self.chat.tokenizer.decode(r[0], skip_special_tokens=True) for r in replies]
-        predictions = self.read_replies(queries, texts, encoded)
+        predictions = [
+            p.model_copy(update={"usage": Usage(tokens_in=len(e.ids), tokens_out=len(r[0])).priced(*self.prices)})
+            for p, e, r in zip(self.read_replies(queries, texts, encoded), encoded, replies)
+        ]
         self.queries += len(queries)
         self.failures += sum(p.failed for p in predictions)
         return predictions

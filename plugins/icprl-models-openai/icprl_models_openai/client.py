@@ -4,6 +4,10 @@ limits and server errors, and the on-disk response cache.
 Batch-first like the policies it serves: `complete_many` sends a whole batch with at most `concurrency` requests in
 flight. A request that still fails after its retries raises `APIError`, but only after every other request of the batch
 has finished and been cached, so that resuming pays for none of them again.
+
+`usage(response)` reads what a response cost: the `usage` the server reported (prompt, completion, and cached prompt
+tokens as `prompt_tokens_details.cached_tokens`), priced when the client was given prices (USD per million tokens);
+a response read from the cache is a `Replayed` one, counted as replayed and never as new tokens.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ from typing import Any
 from urllib.parse import urlsplit
 
 import httpx
+
+from icprl_core.models import Usage
 
 from icprl_models_openai.cache import ResponseCache, request_key
 
@@ -50,6 +56,28 @@ class ClientStats:
                 setattr(self, name, getattr(self, name) + value)
 
 
+class Replayed(dict):
+    """A response read from the response cache: an earlier request paid for it, so its tokens are not counted again."""
+
+
+def response_usage(response: dict[str, Any]) -> Usage:
+    """The tokens a response reports (untrusted: anything but a non-negative integer counts as 0); a replayed response
+    is one replayed response and no tokens."""
+    if isinstance(response, Replayed):
+        return Usage(replayed=1)
+    usage = response.get("usage")
+    if not isinstance(usage, dict):
+        return Usage()
+    details = usage.get("prompt_tokens_details")
+    cached = details.get("cached_tokens") if isinstance(details, dict) else None
+    return Usage(tokens_in=_count(usage.get("prompt_tokens")), tokens_out=_count(usage.get("completion_tokens")),
+                 cached=_count(cached))
+
+
+def _count(value: Any) -> int:
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
+
+
 def is_loopback(url: str) -> bool:
     host = urlsplit(url).hostname or ""
     if host == "localhost":
@@ -72,6 +100,9 @@ class ChatClient:
         max_backoff: float = 60.0,
         concurrency: int = 8,
         cache: ResponseCache | None = None,
+        price_in: float | None = None,
+        price_out: float | None = None,
+        price_cached: float | None = None,
     ) -> None:
         if concurrency < 1:
             raise ValueError(f"concurrency must be at least 1, got {concurrency}")
@@ -81,6 +112,7 @@ class ChatClient:
         self.max_retries, self.backoff, self.max_backoff = max_retries, backoff, max_backoff
         self.concurrency = concurrency
         self.cache = cache
+        self.prices = (price_in, price_out, price_cached)
         self.stats = ClientStats()
         self._jitter = random.Random()
         headers = {"Authorization": f"Bearer {api_key}"} if api_key else {}
@@ -106,6 +138,10 @@ class ChatClient:
     def complete(self, body: dict[str, Any]) -> dict[str, Any]:
         return self.complete_many([body])[0]
 
+    def usage(self, response: dict[str, Any]) -> Usage:
+        """What a response of this client cost (`response_usage`, priced with the client's prices)."""
+        return response_usage(response).priced(*self.prices)
+
     def close(self) -> None:
         self._http.close()
 
@@ -119,7 +155,7 @@ class ChatClient:
         key = request_key(self.url, body) if self.cache is not None else ""
         if self.cache is not None and (hit := self.cache.get(key)) is not None:
             self.stats.add(cache_hits=1)
-            return hit
+            return Replayed(hit)
         response = self._send(body)
         if self.cache is not None:
             self.cache.put(key, response)

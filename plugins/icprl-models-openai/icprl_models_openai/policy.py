@@ -3,6 +3,8 @@
 All requests of a batch are in flight together (up to the client's concurrency). The n samples of a request are asked
 as `n` choices of one completion, `max_choices` at a time (set `max_choices=1` for servers that ignore `n`); each chunk
 carries its own seed, derived from the request's, so a rerun sends the same requests and the cache answers them.
+Each answer is an `Answer` carrying usage: a response's whole usage rides on its first choice (OpenAI reports usage
+per response, not per choice), so a request's samples sum to what its responses cost.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from icprl_core.models import DecisionRequest
+from icprl_core.models import Answer, DecisionRequest
 from icprl_core.prompting import vla_prompt
 
 from icprl_models_openai.client import APIError
@@ -58,7 +60,8 @@ class OpenAIPolicy:
                     f"asked for {size} choices and got {len(texts)}; for a server that ignores `n`, "
                     "pass --policy-option max_choices=1"
                 )
-            answers[r].extend(texts[:size])
+            usage = self.client.usage(response)
+            answers[r].extend(Answer(text, usage if j == 0 else None) for j, text in enumerate(texts[:size]))
         return answers
 
     def body(self, messages: list[dict[str, Any]], n: int, seed: int) -> dict[str, Any]:

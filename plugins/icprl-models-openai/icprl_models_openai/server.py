@@ -6,7 +6,8 @@ arrive together are generated together: a batcher thread collects up to `max_bat
 and calls the model's `generate` once for those with the same `n`, top-p and token limit (temperatures may differ:
 the model samples each row at its own). Images arrive chosen by the client and are never dropped here: a prompt
 that does not fit the model's context is refused with 400, as hosted APIs do. Endpoints: `POST
-/v1/chat/completions` (no streaming), `GET /v1/models`, `GET /health`. Errors come back in OpenAI's shape,
+/v1/chat/completions` (no streaming; every completion reports `usage`: prompt, completion and total tokens, as the
+model counts them), `GET /v1/models`, `GET /health`. Errors come back in OpenAI's shape,
 `{"error": {"message", "type", "code"}}`: 400 for a bad request, 408 for one over its time, 411/413 for a body
 without a length or over the limit, 429 (with `Retry-After`) when the queue is full, 500 for a failed generation.
 
@@ -38,6 +39,7 @@ from typing import Any, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from icprl_core.models import Usage, total_usage, usage_of
 from icprl_core.prompting import Prompt
 
 from icprl_models_openai.limits import LimitExceeded, Limits, check_messages, check_raw_json, json_depth
@@ -63,7 +65,8 @@ class ChatGenerator(Protocol):
         max_new_tokens: int,
         seeds: list[int | None] | None = None,
     ) -> list[list[str]]:
-        """n replies per prompt, each prompt sampled at its own temperature (0 is greedy) from its own seed."""
+        """n replies per prompt, each prompt sampled at its own temperature (0 is greedy) from its own seed; replies
+        that are `Answer`s carry the token counts the response reports (a model that counts none reports 0)."""
 
 
 class ChatRequest(BaseModel):
@@ -93,10 +96,11 @@ class Sampling:
 
 @dataclass(frozen=True)
 class Generated:
-    """A request's replies; `cut` when its time budget ended the generation early."""
+    """A request's replies; `cut` when its time budget ended the generation early; the tokens the model counted."""
 
     texts: list[str]
     cut: bool = False
+    usage: Usage | None = None
 
 
 class QueueFull(Exception):
@@ -215,7 +219,7 @@ class GenerationBatcher:
         self._seconds_per_batch = 0.8 * self._seconds_per_batch + 0.2 * elapsed
         cut = self.can_cut and elapsed >= max_time
         for job, answers in zip(jobs, texts):
-            job.future.set_result(Generated(list(answers), cut))
+            job.future.set_result(Generated(list(answers), cut, total_usage(map(usage_of, answers))))
 
     def _call(self, sampling: Sampling, jobs: list[_Job], max_time: float) -> list[list[str]]:
         arguments = dict(
@@ -327,6 +331,7 @@ class ChatServer(ThreadingHTTPServer):
                                     f"context of {self.max_context} tokens")
         generated = self._generated(prompt, Sampling(request.n, request.top_p, tokens), request, deadline)
         reason = "length" if generated.cut else "stop"
+        usage = generated.usage or Usage()
         return {
             "id": f"chatcmpl-{uuid.uuid4().hex}",
             "object": "chat.completion",
@@ -336,6 +341,8 @@ class ChatServer(ThreadingHTTPServer):
                 {"index": i, "message": {"role": "assistant", "content": text}, "finish_reason": reason}
                 for i, text in enumerate(generated.texts)
             ],
+            "usage": {"prompt_tokens": usage.tokens_in, "completion_tokens": usage.tokens_out,
+                      "total_tokens": usage.tokens_in + usage.tokens_out},
         }
 
     def _generated(self, prompt: Prompt, sampling: Sampling, request: ChatRequest, deadline: float) -> Generated:

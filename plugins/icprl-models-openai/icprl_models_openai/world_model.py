@@ -2,7 +2,8 @@
 temperature (the `lcb` strategy asks several), the reply read as strict JSON with `p_succ` and a prediction.
 
 An unusable reply is not an error: it is a failed prediction with the neutral score (see `prediction`), counted in
-`failures` and logged, so a long run shows how often the model broke format without stopping.
+`failures` and logged, so a long run shows how often the model broke format without stopping. Each prediction carries
+its response's usage (`ChatClient.usage`: replayed when read from the cache).
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ class OpenAIWorldModel:
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]:
         encoded: dict[int, str] = {}  # one PNG per observation, however many queries share it
         responses = self.client.complete_many([self.body(q, encoded) for q in queries])
-        predictions = [parse_prediction((reply_texts(r) or [""])[0]) for r in responses]
+        predictions = [parse_prediction((reply_texts(r) or [""])[0]).model_copy(update={"usage": self.client.usage(r)})
+                       for r in responses]
         failed = sum(p.failed for p in predictions)
         with self._lock:
             self.predictions += len(predictions)

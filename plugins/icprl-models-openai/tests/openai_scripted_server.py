@@ -2,7 +2,9 @@
 
 `ScriptedServer` plays a script of failures (status codes, Retry-After, delays, broken bodies) request by request, then
 answers through a reply function (by default a canned completion; the end-to-end tests forward to the real loopback
-server). It records every body it receives and the most requests it had in flight at once.
+server). It records every body it receives and the most requests it had in flight at once. A completion that has no
+`usage` gets one made up from the request (`made_up_usage`), as OpenAI reports it; `reported` keeps every usage it
+sent, for tests that check what a run counted.
 """
 
 from __future__ import annotations
@@ -35,6 +37,15 @@ def completion(texts: list[str]) -> dict[str, Any]:
     }
 
 
+def made_up_usage(body: dict[str, Any], completion: dict[str, Any]) -> dict[str, Any]:
+    """Token counts that differ from request to request: about a token per 4 characters, a third of the prompt
+    cached."""
+    prompt = len(json.dumps(body.get("messages"))) // 4 + 1
+    out = sum(len(str(c.get("message", {}).get("content"))) // 4 + 1 for c in completion["choices"])
+    return {"prompt_tokens": prompt, "completion_tokens": out, "total_tokens": prompt + out,
+            "prompt_tokens_details": {"cached_tokens": prompt // 3}}
+
+
 def numbered_reply(body: dict[str, Any]) -> Step:
     """n choices that name the request's seed, so tests can tell answers apart."""
     return Step(body=completion([f"seed {body.get('seed')} choice {i}" for i in range(body.get("n", 1))]))
@@ -48,6 +59,7 @@ class ScriptedServer(ThreadingHTTPServer):
         super().__init__(("127.0.0.1", port), _ScriptedHandler)
         self.script, self.reply, self.delay = list(script or []), reply, delay
         self.bodies: list[dict[str, Any]] = []
+        self.reported: list[dict[str, Any]] = []
         self.headers_seen: list[dict[str, str]] = []
         self.in_flight = self.max_in_flight = 0
         self.lock = threading.Lock()
@@ -86,6 +98,12 @@ class _ScriptedHandler(BaseHTTPRequestHandler):
         try:
             step = server.next_step(body)
             time.sleep(step.delay or server.delay)
+            if step.status == 200 and isinstance(step.body, dict) and "choices" in step.body:
+                reply = dict(step.body)
+                reply.setdefault("usage", made_up_usage(body, reply))
+                with server.lock:
+                    server.reported.append(reply["usage"])
+                step = Step(step.status, reply, step.headers)
             raw = step.body if isinstance(step.body, (str, bytes)) else json.dumps(step.body or {})
             data = raw.encode() if isinstance(raw, str) else raw
             self.send_response(step.status)

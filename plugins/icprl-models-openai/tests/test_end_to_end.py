@@ -60,7 +60,13 @@ def test_policy_and_world_model_answer_through_the_loopback_server(tiny_server, 
     assert len(predictions) == 3 and all(0.0 <= p.p_succ <= 1.0 for p in predictions)
     assert model.predictions == 3 and model.failures == sum(p.failed for p in predictions)  # random model: all fail
     again = OpenAIPolicy(base_url=tiny_server.url, model="tiny-qwen", cache=str(tmp_path), max_tokens=MAX_TOKENS)
-    assert again.propose([toss_request], 4) == answers[:1] and again.client.stats.sent == 0
+    replayed = again.propose([toss_request], 4)
+    assert replayed == answers[:1] and again.client.stats.sent == 0
+    # the server counts the prompt (its image tokens too) once per request and every sample's tokens
+    first = [a.usage for a in answers[0]]
+    assert first[0].tokens_in > 100 and first[0].tokens_out <= 4 * MAX_TOKENS and first[1:] == [None] * 3
+    assert all(0 < p.usage.tokens_in and p.usage.tokens_out <= MAX_TOKENS for p in predictions)
+    assert replayed[0][0].usage.replayed == 1 and replayed[0][0].usage.tokens_in == 0
 
 
 @pytest.mark.parametrize("strategy", [PerturbationStrategy(), LCBStrategy()], ids=["perturbation", "lcb"])
@@ -155,8 +161,11 @@ def test_icprl_serve_serves_the_model_on_loopback(tiny_model_path):
         url = line.split()[3]
         assert httpx.get(url + "/models", timeout=30).json()["data"][0]["id"] == "tiny-qwen"
         body = {"model": "tiny-qwen", "messages": [{"role": "user", "content": "Angle?"}], "n": 2, "seed": 1}
-        choices = httpx.post(url + "/chat/completions", json=body, timeout=120).json()["choices"]
+        reply = httpx.post(url + "/chat/completions", json=body, timeout=120).json()
+        choices, usage = reply["choices"], reply["usage"]
         assert len(choices) == 2 and all(isinstance(c["message"]["content"], str) for c in choices)
+        assert usage["prompt_tokens"] > 0 and 0 <= usage["completion_tokens"] <= 2 * MAX_TOKENS
+        assert usage["total_tokens"] == usage["prompt_tokens"] + usage["completion_tokens"]
     finally:
         process.terminate()
         process.wait(timeout=30)

@@ -1,4 +1,5 @@
-"""`icprl bench` with the `openai` policy, killed mid-run and resumed: no request that was answered is sent again."""
+"""`icprl bench` with the `openai` policy, killed mid-run and resumed: no request that was answered is sent again, and
+the answers read back from the cache count as replayed, not as new tokens."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ import time
 import pytest
 from openai_scripted_server import Step, completion
 
+from icprl_core.models import Usage, total_usage
 from icprl_core.plugins import registry
+from icprl_models_openai.client import response_usage
 
 if "phyre" not in registry().names("environments"):
     pytest.skip("the bench command needs the phyre env installed (icprl-envs-phyre)", allow_module_level=True)
@@ -48,6 +51,8 @@ def test_a_bench_run_killed_mid_way_and_resumed_pays_for_no_answer_twice(scripte
     run.wait(timeout=30)
     release.set()
     first.stop()
+    lines = (out / "episodes.jsonl").read_text().split("\n")[:-1]  # complete lines only
+    before = [json.loads(line) for line in lines]
     second = scripted(reply=lambda body: WRONG, port=first.server_address[1])  # the API back at the same address
     resumed = _bench(second.url, out, cache, "--resume")
     assert resumed.wait(timeout=180) == 0, resumed.stderr.read()
@@ -55,3 +60,13 @@ def test_a_bench_run_killed_mid_way_and_resumed_pays_for_no_answer_twice(scripte
     assert len(records) == TASKS and sum(r["attempts_used"] for r in records) == TASKS * ATTEMPTS
     assert not any(body in second.bodies for body in first.bodies[:5])  # answered once, never again
     assert len(second.bodies) == TASKS * ATTEMPTS - 5  # the unanswered sixth and the rest, each sent once
+
+    def spent(episodes):
+        return total_usage(Usage.model_validate(a["usage"]) for r in episodes for a in r["attempts"]) or Usage()
+
+    (summary,) = json.loads((out / "summary.json").read_text()).values()
+    resumed_anew = total_usage(response_usage({"usage": u}) for u in second.reported)
+    answered_before = sum(r["attempts_used"] for r in before)  # one request per attempt
+    assert spent(before).replayed == 0 and spent(before).tokens_in > 0
+    assert Usage.model_validate(summary["usage"]) == spent(before) + resumed_anew + Usage(replayed=5 - answered_before)
+    assert spent(records) == Usage.model_validate(summary["usage"])

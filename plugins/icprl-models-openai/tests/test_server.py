@@ -13,6 +13,7 @@ import httpx
 import numpy as np
 import pytest
 
+from icprl_core.models import Answer, Usage
 from icprl_core.prompting import Prompt, PromptImage
 from icprl_models_openai.client import ChatClient
 from icprl_models_openai.messages import to_messages
@@ -148,3 +149,39 @@ def test_an_image_too_large_to_decode_is_refused_before_it_is_allocated(served):
     body = {"model": "tiny", "messages": [{"role": "user", "content": [{"type": "image_url", "image_url": {"url": url}}]}]}
     reply = httpx.post(server.url + "/chat/completions", json=body, timeout=30)
     assert reply.status_code == 400 and "over the limit" in reply.json()["error"]["message"] and not model.calls
+
+
+class CountingGenerator(RecordingGenerator):
+    """The recording generator's replies as `Answer`s counting tokens: the prompt's words on each prompt's first
+    reply, j + 1 generated tokens for reply j."""
+
+    def generate(self, prompts, n, temperature, top_p, max_new_tokens, seeds=None):
+        replies = super().generate(prompts, n, temperature, top_p, max_new_tokens, seeds)
+        return [[Answer(text, Usage(tokens_in=len(p.text.split()) if j == 0 else 0, tokens_out=j + 1))
+                 for j, text in enumerate(texts)] for p, texts in zip(prompts, replies)]
+
+
+@pytest.fixture()
+def counting():
+    server = ChatServer(CountingGenerator(), "tiny", 0)
+    threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
+    yield server
+    server.shutdown()
+    server.server_close()
+
+
+def test_every_completion_reports_usage_as_the_model_counted_it(served, counting):
+    server, _ = served()
+    plain = ChatClient(server.url).complete(_body("a b c", n=2))
+    assert plain["usage"] == {"prompt_tokens": 0, "completion_tokens": 0, "total_tokens": 0}  # a model counting none
+    response = ChatClient(counting.url).complete(_body("one two three four", n=3))
+    assert response["usage"] == {"prompt_tokens": 4, "completion_tokens": 1 + 2 + 3, "total_tokens": 10}
+
+
+def test_the_official_openai_client_reads_the_usage(counting):
+    openai = pytest.importorskip("openai", reason="the official openai client is not installed")
+    client = openai.OpenAI(base_url=counting.url, api_key="unused", max_retries=0)
+    completion = client.chat.completions.create(model="tiny", messages=[{"role": "user", "content": "x y"}], n=2)
+    assert completion.choices[1].message.content == "x y #1 @1.0"
+    usage = completion.usage
+    assert (usage.prompt_tokens, usage.completion_tokens, usage.total_tokens) == (2, 1 + 2, 5)
