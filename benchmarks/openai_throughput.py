@@ -27,13 +27,13 @@ sys.path.insert(0, str(ROOT / "tests" / "plugins" / "icprl-testenv"))
 from icprl_testenv.env import TossEnv  # noqa: E402
 
 from icprl_core.agent import Agent  # noqa: E402
-from icprl_core.models import DecisionRequest, EpisodeJob  # noqa: E402
+from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 from icprl_models_openai.policy import OpenAIPolicy  # noqa: E402
 
 EPISODES = 16
 ATTEMPTS = 3
-NAMES = {"policy": "openai", "world_model": None, "strategy": None}
+AGENT = AgentConfig(policy="openai", history_images=2)
 
 
 class SlowAPI(ThreadingHTTPServer):
@@ -71,7 +71,7 @@ def episodes_per_second(url: str, concurrency: int) -> float:
     jobs = [EpisodeJob(env="toss", task_id=f"toss-{i % 10 + 1:02d}", run=0, seed=i, attempts=ATTEMPTS)
             for i in range(EPISODES)]
     start = time.perf_counter()
-    records = drive([play_episode(TossEnv(), job, Agent(), NAMES, history_images=2) for job in jobs], policy, None)
+    records = drive([play_episode(TossEnv(), job, Agent(), AGENT) for job in jobs], policy, None)
     elapsed = time.perf_counter() - start
     assert all(r.attempts_used == ATTEMPTS for r in records)
     return EPISODES / elapsed

@@ -21,7 +21,7 @@ from icprl_testenv.env import TossEnv  # noqa: E402
 from icprl_core.agent import Agent  # noqa: E402
 from icprl_core.builtins.mock import MockPolicy  # noqa: E402
 from icprl_core.env import act  # noqa: E402
-from icprl_core.models import EpisodeJob  # noqa: E402
+from icprl_core.models import AgentConfig, EpisodeJob  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 
 EPISODES = 400
@@ -29,11 +29,10 @@ REPEATS = 3
 
 
 def run_runner(env, jobs):
-    names = {"policy": "mock", "world_model": None, "strategy": None}
     policy = MockPolicy()
     records = []
     for job in jobs:
-        records += drive([play_episode(env, job, Agent(), names, with_observation=False)], policy, None)
+        records += drive([play_episode(env, job, Agent(), AgentConfig(), with_observation=False)], policy, None)
     return records
 
 

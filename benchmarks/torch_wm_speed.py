@@ -26,7 +26,7 @@ from icprl_testenv.env import TossEnv  # noqa: E402
 from icprl_core.agent import Agent  # noqa: E402
 from icprl_core.builtins.mock import MockPolicy  # noqa: E402
 from icprl_core.builtins.scoring import PerturbationStrategy  # noqa: E402
-from icprl_core.models import DecisionRequest, EpisodeJob, SearchConfig, WorldModelQuery  # noqa: E402
+from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, SearchConfig, WorldModelQuery  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 from icprl_models_torch import checkpoint  # noqa: E402
 from icprl_models_torch.model import ModelConfig, WorldModelNet  # noqa: E402
@@ -60,11 +60,11 @@ def main() -> None:
     print(f"queries/s, batches of 64:          {batched:.1f}  ({batched / single:.1f}x)")
 
     agent = Agent(PerturbationStrategy(), SearchConfig(samples=32, budget=32, neighbors=12))
-    names = {"policy": "mock", "world_model": "torch", "strategy": "perturbation"}
+    named = AgentConfig(world_model="torch", strategy="perturbation")
     decisions, started = 0, time.perf_counter()
     for seed in range(10):
         job = EpisodeJob(env="toss", task_id="toss-01", run=0, seed=seed, attempts=1)
-        record = drive([play_episode(env, job, agent, names)], MockPolicy(), wm)[0]
+        record = drive([play_episode(env, job, agent, named)], MockPolicy(), wm)[0]
         decisions += len(record.attempts)
     per = (time.perf_counter() - started) / decisions
     print(f"one PUCT decision (S = B = 32, J = 12) on the {len(texts)}-action test env: {1e3 * per:.1f} ms, "

@@ -49,15 +49,11 @@ def _json_safe(info: dict[str, Any]) -> dict[str, Any]:
 
 
 def play_episode(
-    env: Any,
-    job: EpisodeJob,
-    agent: Agent,
-    names: dict[str, str | None],
-    history_images: int = 3,
-    with_observation: bool = True,
+    env: Any, job: EpisodeJob, agent: Agent, config: AgentConfig, with_observation: bool = True
 ) -> EpisodeGen:
     """Play one episode of up to K attempts; yields model calls, returns the record (its `timing` without the model
-    calls, which `drive` adds)."""
+    calls, which `drive` adds). `config` names the agent in the record (its strategy as resolved for this env) and
+    says how many attempts' keyframes the history keeps."""
     started = time.perf_counter()
     timing = Timing()
     with timed(timing, "simulate_s"):
@@ -137,11 +133,11 @@ def play_episode(
                 **attempt.model_dump(include={"action_text", "valid", "error", "solved", "progress", "outcome"}),
             )
         )
-        for i in range(max(0, len(history) - history_images)):
+        for i in range(max(0, len(history) - config.history_images)):
             if history[i].keyframes:  # keyframes of the last few attempts only; copies, as requests hold the old ones
                 history[i] = history[i].model_copy(update={"keyframes": []})
     timing.episode_s = time.perf_counter() - started
-    return episode_record(job, names, max_attempts, attempts, timing=timing)
+    return episode_record(job, config, max_attempts, attempts, timing=timing)
 
 
 def decision_id(job: EpisodeJob, attempt: int, step: int) -> str:
@@ -160,16 +156,16 @@ def timed(timing: Timing, field: str) -> Iterator[None]:
 
 
 def episode_record(
-    job: EpisodeJob, names: dict[str, str | None], max_attempts: int, attempts: list[AttemptRecord], **extra: Any
+    job: EpisodeJob, config: AgentConfig, max_attempts: int, attempts: list[AttemptRecord], **extra: Any
 ) -> EpisodeRecord:
     return EpisodeRecord(
         env=job.env,
         task_id=job.task_id,
         run=job.run,
         seed=job.seed,
-        policy=names["policy"] or "",
-        world_model=names["world_model"],
-        strategy=names["strategy"],
+        policy=config.policy,
+        world_model=config.world_model,
+        strategy=config.strategy,
         solved=any(a.solved for a in attempts),
         attempts_used=len(attempts),
         max_attempts=max_attempts,
@@ -316,14 +312,14 @@ def run_batch(config: AgentConfig, jobs: list[EpisodeJob]) -> list[EpisodeRecord
     for same_env in by_env.values():
         for env, job in zip(parts.take_envs(same_env[0], len(same_env)), same_env):
             agent, strategy = parts.agent_for(env)
-            names = {"policy": config.policy, "world_model": config.world_model, "strategy": strategy}
-            gens.append(play_episode(env, job, agent, names, config.history_images, parts.needs_images))
-            order.append((job, names, env.protocol.max_attempts))
+            resolved = config.model_copy(update={"strategy": strategy})
+            gens.append(play_episode(env, job, agent, resolved, parts.needs_images))
+            order.append((job, resolved, env.protocol.max_attempts))
     records = []
-    for (job, names, max_attempts), result in zip(order, drive(gens, parts.policy, parts.world_model)):
+    for (job, resolved, max_attempts), result in zip(order, drive(gens, parts.policy, parts.world_model)):
         if isinstance(result, BaseException):
             limit = min(job.attempts or max_attempts, max_attempts)
-            result = episode_record(job, names, limit, [], error=f"{type(result).__name__}: {result}")
+            result = episode_record(job, resolved, limit, [], error=f"{type(result).__name__}: {result}")
         records.append(result)
     for record in records:
         record.timing.worker_s = (time.perf_counter() - began) / len(records)

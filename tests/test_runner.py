@@ -11,7 +11,8 @@ from icprl_core.models import AgentConfig, EpisodeJob, SearchConfig
 from icprl_core.env import Simulator
 from icprl_core.runner import Components, drive, play_episode
 
-NAMES = {"policy": "scripted", "world_model": None, "strategy": None}
+SCRIPTED = AgentConfig(policy="scripted", history_images=2)
+MOCK = AgentConfig(policy="mock")
 
 
 class Scripted:
@@ -30,7 +31,7 @@ class Scripted:
 
 def play(env, policy, task="toss-01", attempts=None, agent=None, world_model=None):
     job = EpisodeJob(env="toss", task_id=task, run=0, seed=11, attempts=attempts)
-    gen = play_episode(env, job, agent or Agent(), NAMES, history_images=2)
+    gen = play_episode(env, job, agent or Agent(), SCRIPTED)
     return drive([gen], policy, world_model)[0]
 
 
@@ -98,7 +99,6 @@ def test_carry_over_env_keeps_its_state_between_attempts():
 
 def test_lockstep_batches_policy_calls_across_episodes_and_results_do_not_depend_on_batching():
     jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=5 + i) for i, t in enumerate(["toss-01", "toss-03", "toss-05"])]
-    names = {"policy": "mock", "world_model": None, "strategy": None}
 
     class Counting(MockPolicy):
         calls = []
@@ -108,9 +108,9 @@ def test_lockstep_batches_policy_calls_across_episodes_and_results_do_not_depend
             return super().propose(requests, n)
 
     policy = Counting()
-    together = drive([play_episode(TossEnv(), j, Agent(), names) for j in jobs], policy, None)
+    together = drive([play_episode(TossEnv(), j, Agent(), MOCK) for j in jobs], policy, None)
     assert policy.calls[0] == 3
-    alone = [drive([play_episode(TossEnv(), j, Agent(), names)], MockPolicy(), None)[0] for j in jobs]
+    alone = [drive([play_episode(TossEnv(), j, Agent(), MOCK)], MockPolicy(), None)[0] for j in jobs]
     strip = lambda r: r.model_dump(exclude={"timing"})  # noqa: E731
     assert [strip(r) for r in together] == [strip(r) for r in alone]
 
@@ -120,9 +120,8 @@ def test_an_episode_that_raises_does_not_lose_the_others():
         def _apply(self, action):
             raise RuntimeError("engine blew up")
 
-    names = {"policy": "mock", "world_model": None, "strategy": None}
     jobs = [EpisodeJob(env="toss", task_id="toss-01", run=0, seed=1), EpisodeJob(env="toss", task_id="toss-03", run=0, seed=2)]
-    results = drive([play_episode(Exploding(), jobs[0], Agent(), names), play_episode(TossEnv(), jobs[1], Agent(), names)],
+    results = drive([play_episode(Exploding(), jobs[0], Agent(), MOCK), play_episode(TossEnv(), jobs[1], Agent(), MOCK)],
                     MockPolicy(), None)
     assert isinstance(results[0], RuntimeError) and results[1].attempts_used >= 1
 
@@ -174,7 +173,7 @@ def test_search_rounds_of_episodes_in_lockstep_share_one_world_model_call():
     together = CountingOracle()
     together.uses_temperature = True
     jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=11, attempts=2) for t in tasks]
-    drive([play_episode(TossEnv(), job, Agent(LCBStrategy(), config), NAMES) for job in jobs], MockPolicy(), together)
+    drive([play_episode(TossEnv(), job, Agent(LCBStrategy(), config), SCRIPTED) for job in jobs], MockPolicy(), together)
     assert min(model_calls) > 1 and len(together.batches) <= max(rounds) < sum(model_calls)
 
 
@@ -248,11 +247,11 @@ def test_a_mock_run_draws_no_frame_and_a_policy_that_looks_gets_every_image():
     env = CountingToss()
     env.record_keyframes = parts.needs_images  # as Components.take_envs sets it: False for MOCK
     job = EpisodeJob(env="toss", task_id="toss-01", run=0, seed=3)
-    record = drive([play_episode(env, job, Agent(), NAMES, with_observation=parts.needs_images)], MockPolicy(), None)[0]
+    record = drive([play_episode(env, job, Agent(), MOCK, with_observation=parts.needs_images)], MockPolicy(), None)[0]
     assert record.attempts_used == 5 and CountingToss.frames == 0
     looking = Scripted([])
     env = CountingToss()
-    record = drive([play_episode(env, job, Agent(), NAMES, history_images=2)], looking, None)[0]
+    record = drive([play_episode(env, job, Agent(), SCRIPTED)], looking, None)[0]
     assert CountingToss.frames > 0
     for request in looking.requests:  # every decision: the scene drawn, and the last two attempts' keyframes
         assert request.observation.image.shape == (48, 96, 3) and request.observation.image.any()

@@ -10,11 +10,11 @@ from icprl_core.builtins.mock import MockPolicy
 from icprl_core.builtins.oracle import OracleWorldModel
 from icprl_core.builtins.scoring import PerturbationStrategy
 from icprl_core.metrics import summarize_env
-from icprl_core.models import Answer, EpisodeJob, SearchConfig, Usage, total_usage
+from icprl_core.models import AgentConfig, Answer, EpisodeJob, SearchConfig, Usage, total_usage
 from icprl_core.report import markdown_table
 from icprl_core.runner import drive, play_episode
 
-NAMES = {"policy": "billed", "world_model": None, "strategy": None}
+AGENT = AgentConfig(policy="billed")
 
 
 class BilledMock(MockPolicy):
@@ -39,7 +39,7 @@ class BilledOracle(OracleWorldModel):
 def play(mode, policy, agent=None, world_model=None, attempts=3):
     """Two toss episodes in lockstep."""
     jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=11, attempts=attempts) for t in ("toss-01", "toss-04")]
-    records = drive([play_episode(TossEnv(mode=mode), job, agent or Agent(), NAMES) for job in jobs], policy,
+    records = drive([play_episode(TossEnv(mode=mode), job, agent or Agent(), AGENT) for job in jobs], policy,
                     world_model)
     assert all(not isinstance(r, BaseException) for r in records), records
     return records

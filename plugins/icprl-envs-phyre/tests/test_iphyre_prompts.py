@@ -8,13 +8,13 @@ import pytest
 
 from icprl_core.agent import Agent
 from icprl_core.builtins.scoring import PerturbationStrategy
-from icprl_core.models import EpisodeJob, Prediction, SearchConfig
+from icprl_core.models import AgentConfig, EpisodeJob, Prediction, SearchConfig
 from icprl_core.prompting import vla_prompt, wm_prompt
 from icprl_core.runner import drive, play_episode
 from icprl_envs_phyre.iphyre.env import IPhyreEnv
 
 FIXTURE = Path(__file__).parent / "data" / "iphyre" / "reference_games.json"
-NAMES = {"policy": "recording", "world_model": "recording", "strategy": "perturbation"}
+AGENT = AgentConfig(policy="recording", world_model="recording", strategy="perturbation")
 
 
 class RecordingPolicy:
@@ -46,7 +46,7 @@ def play_every_test_game(env):
     for task_id in env.task_ids("test"):
         policy, world_model = RecordingPolicy(), RecordingWorldModel()
         job = EpisodeJob(env="iphyre", task_id=task_id, run=0, seed=5, attempts=1)
-        (record,) = drive([play_episode(env, job, agent, NAMES)], policy, world_model)
+        (record,) = drive([play_episode(env, job, agent, AGENT)], policy, world_model)
         assert record.task_id == task_id and record.attempts_used == 1
         asked[task_id] = (policy.requests, world_model.queries)
     return asked

@@ -41,7 +41,7 @@ from pydantic import BaseModel
 from icprl_core.agent import Decision, DecisionGen
 from icprl_core.bench import CONFIG, BenchConfig
 from icprl_core.curate import load_examples
-from icprl_core.models import DecisionRequest, EpisodeJob, EpisodeRecord
+from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, EpisodeRecord
 from icprl_core.plugins import registry
 from icprl_core.prompting import Prompt, PromptImage, vla_prompt
 from icprl_core.results import EPISODES, ResultsFile, atomic_write
@@ -112,8 +112,8 @@ def replay(env: Any, job: EpisodeJob, texts: Sequence[str], history_images: int,
            policy: str = "") -> tuple[EpisodeRecord, list[DecisionRequest]]:
     """Play the episode again through the core's runner with the given answers; its record and the requests."""
     agent = ReplayAgent(texts)
-    names = {"policy": policy, "world_model": None, "strategy": None}
-    (result,) = drive([play_episode(env, job, agent, names, history_images)], policy=None, world_model=None)
+    named = AgentConfig(policy=policy, history_images=history_images)
+    (result,) = drive([play_episode(env, job, agent, named)], policy=None, world_model=None)
     if isinstance(result, BaseException):
         raise result
     return result, agent.requests

@@ -24,10 +24,10 @@ from pydantic import BaseModel, Field
 from safetensors.torch import load_file, save_file
 
 from icprl_core.agent import Agent
-from icprl_core.models import DecisionRequest, EpisodeJob, EpisodeRecord, SearchConfig
+from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, EpisodeRecord, SearchConfig
 from icprl_core.plugins import registry
 from icprl_core.prompting import vla_prompt
-from icprl_core.runner import drive, play_episode
+from icprl_core.runner import decision_id, drive, play_episode
 from icprl_core.seeds import derive_seed
 from icprl_models_hf.chat import ChatModel, Encoded
 from icprl_models_hf.grpo import BETA, CLIP_EPSILON, GAMMA_TURN, grpo_loss, turn_advantages
@@ -74,7 +74,7 @@ class RolloutPolicy:
 
     def __init__(self, chat: ChatModel, config: GRPOConfig) -> None:
         self.chat, self.config = chat, config
-        self.turns: dict[int, Turn] = {}
+        self.turns: dict[str, Turn] = {}  # by the decision's id
         self._choices: dict[str, list[list[int]]] = {}
 
     def choices(self, request: DecisionRequest) -> list[list[int]] | None:
@@ -99,17 +99,17 @@ class RolloutPolicy:
         for request, enc, samples in zip(requests, encoded, rows):
             ids = samples[0]
             finished = len(ids) < self.config.max_new_tokens
-            self.turns[request.seed] = Turn(encoded=enc, ids=ids + [eos] if finished else ids)
+            self.turns[request.decision_id] = Turn(encoded=enc, ids=ids + [eos] if finished else ids)
         return [[self.chat.tokenizer.decode(s, skip_special_tokens=True) for s in samples] for samples in rows]
 
 
-def turn_rewards(record: EpisodeRecord, seed: int) -> tuple[list[int], list[float]]:
-    """The decision keys (the runner's request seeds) and per-turn rewards r_{i,k} of one played episode."""
+def turn_rewards(record: EpisodeRecord, job: EpisodeJob) -> tuple[list[str], list[float]]:
+    """The decision ids (as the runner named the requests) and per-turn rewards r_{i,k} of one played episode."""
     keys, rewards = [], []
     for attempt in record.attempts:
         steps = attempt.steps or [attempt]
         for s, step in enumerate(steps):
-            keys.append(derive_seed(seed, "decision", attempt.index, s))
+            keys.append(decision_id(job, attempt.index, s))
             rewards.append(1.0 if step.solved else 0.0)
     return keys, rewards
 
@@ -165,10 +165,10 @@ class Trainer:
     def rollouts(self, env: str, task_id: str) -> list[tuple[list[Turn], list[float], bool]]:
         """G episodes of one task, played in lockstep by the core's runner."""
         self.policy.turns.clear()
-        jobs = [EpisodeJob(env=env, task_id=task_id, run=0, seed=derive_seed(self.config.seed, "grpo", self.step, g),
+        jobs = [EpisodeJob(env=env, task_id=task_id, run=g, seed=derive_seed(self.config.seed, "grpo", self.step, g),
                            attempts=self.config.attempts) for g in range(self.config.group)]
-        names = {"policy": "hf", "world_model": None, "strategy": None}
-        games = [play_episode(e, job, Agent(config=SearchConfig()), names, self.config.history_images)
+        agent = AgentConfig(policy="hf", history_images=self.config.history_images)
+        games = [play_episode(e, job, Agent(config=SearchConfig()), agent)
                  for e, job in zip(self.envs[env], jobs)]
         self.chat.model.eval()
         with torch.no_grad():
@@ -178,7 +178,7 @@ class Trainer:
         for job, record in zip(jobs, records):
             if isinstance(record, BaseException):
                 raise record
-            keys, rewards = turn_rewards(record, job.seed)
+            keys, rewards = turn_rewards(record, job)
             group.append(([self.policy.turns[k] for k in keys], rewards, record.solved))
         return group
 

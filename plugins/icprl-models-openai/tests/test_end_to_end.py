@@ -18,7 +18,7 @@ from openai_scripted_server import ScriptedServer, Step
 from icprl_core.agent import Agent
 from icprl_core.builtins.mock import MockPolicy
 from icprl_core.builtins.scoring import LCBStrategy, PerturbationStrategy
-from icprl_core.models import EpisodeJob, SearchConfig, WorldModelQuery
+from icprl_core.models import AgentConfig, EpisodeJob, SearchConfig, WorldModelQuery
 from icprl_core.runner import drive, play_episode
 from icprl_models_openai.policy import OpenAIPolicy
 from icprl_models_openai.server import ChatServer
@@ -88,13 +88,13 @@ def test_episodes_run_to_the_end_through_a_server_that_fails_and_rate_limits(tin
         config = SearchConfig(samples=3, budget=2, neighbors=1, temperatures=2)
         jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=5 + i, attempts=2)
                 for i, t in enumerate(["toss-01", "toss-02"])]
-        only = {"policy": "openai", "world_model": None, "strategy": None}
-        policy_only = drive([play_episode(TossEnv(), job, Agent(), only, history_images=1) for job in jobs],
+        only = AgentConfig(policy="openai", history_images=1)
+        policy_only = drive([play_episode(TossEnv(), job, Agent(), only) for job in jobs],
                             policy, None)
-        full = {"policy": "mock", "world_model": "openai", "strategy": type(strategy).__name__}
+        full = AgentConfig(world_model="openai", strategy=type(strategy).__name__, history_images=1)
         one_attempt = [job.model_copy(update={"attempts": 1}) for job in jobs]
-        searched = drive([play_episode(TossEnv(), job, Agent(strategy, config), full,
-                                       history_images=1) for job in one_attempt], MockPolicy(), world_model)
+        searched = drive([play_episode(TossEnv(), job, Agent(strategy, config), full) for job in one_attempt],
+                         MockPolicy(), world_model)
     finally:
         proxy.stop()
     records = policy_only + searched

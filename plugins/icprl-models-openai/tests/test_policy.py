@@ -8,7 +8,7 @@ from icprl_testenv.env import TossEnv
 from openai_scripted_server import Step, completion
 
 from icprl_core.agent import Agent
-from icprl_core.models import EpisodeJob, SearchConfig
+from icprl_core.models import AgentConfig, EpisodeJob, SearchConfig
 from icprl_core.plugins import RegistryError, registry
 from icprl_core.prompting import vla_prompt
 from icprl_core.runner import drive, play_episode
@@ -80,8 +80,8 @@ def test_configuration_comes_from_options_or_the_environment_and_the_key_only_fr
 
 def _episodes(policy, tasks=("toss-01", "toss-02", "toss-03")):
     jobs = [EpisodeJob(env="toss", task_id=t, run=0, seed=100 + i, attempts=3) for i, t in enumerate(tasks)]
-    names = {"policy": "openai", "world_model": None, "strategy": None}
-    gens = [play_episode(TossEnv(), job, Agent(config=SearchConfig()), names, history_images=2) for job in jobs]
+    named = AgentConfig(policy="openai", history_images=2)
+    gens = [play_episode(TossEnv(), job, Agent(config=SearchConfig()), named) for job in jobs]
     return drive(gens, policy, None)
 
 
