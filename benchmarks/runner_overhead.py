@@ -1,7 +1,7 @@
 """Runner overhead per attempt, against stepping the same env with the same actions in a bare loop.
 
-Baseline: reset + the same step the runner takes (`icprl_core.env.act`, no observation after it) with the recorded
-action texts, nothing else. Runner: `drive` over `play_episode` (the episode runner with the MOCK policy, history,
+Baseline: the same reset and step the runner takes (`icprl_core.env.start` and `act`, no observation built) with the
+recorded action texts, nothing else. Runner: `drive` over `play_episode` (the episode runner with the MOCK policy, history,
 records; what `run_batch` runs in a worker, without building the components). Both on
 the projectile test env (`tests/plugins/icprl-testenv`), whose physics is nearly free, so the difference is the
 runner's own cost. Prints both per-attempt times and their ratio.
@@ -20,7 +20,7 @@ from icprl_testenv.env import TossEnv  # noqa: E402
 
 from icprl_core.agent import Agent  # noqa: E402
 from icprl_core.builtins.mock import MockPolicy  # noqa: E402
-from icprl_core.env import act  # noqa: E402
+from icprl_core.env import act, start  # noqa: E402
 from icprl_core.models import AgentConfig, EpisodeJob  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 
@@ -39,8 +39,8 @@ def run_runner(env, jobs):
 def run_bare(env, plans):
     for task_id, texts in plans:
         for text in texts:
-            env.reset(seed=0, options={"task_id": task_id})
-            act(env, text)  # the step the runner takes: no observation built after it
+            start(env, task_id, 0)  # the reset and step the runner takes: no observation built after either
+            act(env, text)
 
 
 def main() -> None:
