@@ -92,7 +92,7 @@ def test_a_batch_that_fails_for_good_is_reported_and_the_others_kept(cluster):
         finally:
             executor.close()
     assert sorted(kept) == [["a0", "a1"], ["c0"], ["d0"]]
-    line = failure.value.message
+    line = str(failure.value)
     assert "\n" not in line
     assert "starting with 'b0'" in line
     assert "on node 127.0.0." in line and "the 3 other batches finished" in line
