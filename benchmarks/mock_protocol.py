@@ -88,7 +88,7 @@ def main() -> None:
     added: set[str] = set()
     print(f"MOCK, whole test splits, {args.runs} runs, --workers {args.workers}, seed {args.seed}; runs in {root}")
     print(f"{'env':<11} {'episodes':>8} {'S.R.@1':>15} {'S.R.@K':>18} {'paper @1 / @K':>15}  band  "
-          f"{'wall s':>7} {'sim':>5} {'render':>6} {'model':>5} {'other':>5}" + ("  baseline s  same records"
+          f"{'wall s':>7} {'sim':>5} {'render':>6} {'model':>5} {'setup':>5} {'other':>5}" + ("  baseline s  same records"
                                                                                if args.baseline_python else ""))
     for env in envs:
         results = {}
@@ -108,7 +108,7 @@ def main() -> None:
         band = in_band(100 * rates["1"], paper[0]) and in_band(100 * rates[k], paper[1])
         timing = summary.get("timing", {})
         worker = timing.get("worker_s") or float("nan")
-        shares = [timing.get(key, float("nan")) / worker for key in ("simulate_s", "render_s", "model_s")]
+        shares = [timing.get(key, float("nan")) / worker for key in ("simulate_s", "render_s", "model_s", "setup_s")]
         other = 1 - sum(shares)
         line = (f"{env:<11} {summary['episodes']:>8} {rate('1'):>15} {('@' + k + ' ' + rate(k)):>18} "
                 f"{paper[0]:>6.2f} / {paper[1]:<6.2f}  {'in ' if band else 'OUT'}   {wall:7.1f} "

@@ -234,13 +234,13 @@ def usage_line(summary: dict[str, Any]) -> str | None:
 def time_split(summary: dict[str, Any]) -> str:
     """One line: the run's wall time and how the workers' time was spent."""
     total = {key: sum(s.get("timing", {}).get(key, 0.0) for s in summary.values())
-             for key in ("worker_s", "simulate_s", "render_s", "model_s")}
+             for key in ("worker_s", "simulate_s", "render_s", "model_s", "setup_s")}
     wall = max((s.get("timing", {}).get("wall_s", 0.0) for s in summary.values()), default=0.0)
     worker = total["worker_s"] or float("nan")
-    other = worker - total["simulate_s"] - total["render_s"] - total["model_s"]
+    other = worker - total["simulate_s"] - total["render_s"] - total["model_s"] - total["setup_s"]
     shares = ", ".join(f"{name} {100 * seconds / worker:.0f}%" for name, seconds in
                        (("simulate", total["simulate_s"]), ("render", total["render_s"]), ("model calls", total["model_s"]),
-                        ("other", other)))
+                        ("setup", total["setup_s"]), ("other", other)))
     return f"time: {wall:.1f} s wall, {total['worker_s']:.1f} s in workers: {shares}"
 
 

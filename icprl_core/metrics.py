@@ -17,7 +17,7 @@ from pydantic import BaseModel, Field
 from icprl_core.models import Usage, total_usage
 
 
-TIMES = ("worker_s", "simulate_s", "render_s", "model_s")
+TIMES = ("worker_s", "simulate_s", "render_s", "model_s", "setup_s")
 
 
 class EnvSummary(BaseModel):
@@ -32,7 +32,7 @@ class EnvSummary(BaseModel):
     auccess: float | None
     errors: int = 0
     timing: dict[str, float] = {}
-    """Seconds summed over the episodes (`models.Timing`: worker, simulate, render, model) and, from `icprl bench`,
+    """Seconds summed over the episodes (`models.Timing`: worker, simulate, render, model, setup) and, from `icprl bench`,
     `wall_s`: the invocation's elapsed time until the env's last episode finished."""
     usage: Usage = Field(default_factory=Usage)
     """Tokens, replayed responses and cost summed over the episodes' attempts (zero when the models report none)."""

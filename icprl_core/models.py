@@ -247,13 +247,16 @@ class Timing(BaseModel):
     """Where an episode's time went, in seconds (what the same seed does not reproduce; compare records without it).
 
     `simulate_s`: resets and steps in the simulator (keyframes drawn by a step included); `render_s`: observations
-    drawn for a model; `model_s`: its share of the batched policy and world-model calls; `worker_s`: its share of its
-    batch's time in the worker; `episode_s`: from its first reset to its end (episodes of a batch run in lockstep)."""
+    drawn for a model; `model_s`: its share of the batched policy and world-model calls; `setup_s`: its share of its
+    batch's setup in the worker (finding plugins, building the policy, world model and envs: paid once per worker
+    process, so it weighs on short runs); `worker_s`: its share of its batch's time in the worker, setup included;
+    `episode_s`: from its first reset to its end (episodes of a batch run in lockstep)."""
 
     episode_s: float = 0.0
     simulate_s: float = 0.0
     render_s: float = 0.0
     model_s: float = 0.0
+    setup_s: float = 0.0
     worker_s: float = 0.0
 
 

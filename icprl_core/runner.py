@@ -305,12 +305,16 @@ def run_batch(config: AgentConfig, jobs: list[EpisodeJob]) -> list[EpisodeRecord
     """Play a batch of episodes in lockstep (what an executor runs in a worker). Failures become error records."""
     began = time.perf_counter()
     parts = components(config)
+    setup = time.perf_counter() - began
     by_env: dict[str, list[EpisodeJob]] = defaultdict(list)
     for job in jobs:
         by_env[f"{job.env}|{sorted(job.env_options.items())}"].append(job)
     gens, order = [], []
     for same_env in by_env.values():
-        for env, job in zip(parts.take_envs(same_env[0], len(same_env)), same_env):
+        made = time.perf_counter()
+        envs = parts.take_envs(same_env[0], len(same_env))
+        setup += time.perf_counter() - made
+        for env, job in zip(envs, same_env):
             agent, strategy = parts.agent_for(env)
             resolved = config.model_copy(update={"strategy": strategy})
             gens.append(play_episode(env, job, agent, resolved, parts.needs_images))
@@ -323,4 +327,5 @@ def run_batch(config: AgentConfig, jobs: list[EpisodeJob]) -> list[EpisodeRecord
         records.append(result)
     for record in records:
         record.timing.worker_s = (time.perf_counter() - began) / len(records)
+        record.timing.setup_s = setup / len(records)
     return records

@@ -46,10 +46,10 @@ def test_outputs_follow_the_schema(plugin_venv: PluginVenv, tmp_path):
     assert all(0.0 <= v <= 1.0 for v in s["success_rate_at"].values())
     assert "toss Att. 5" in (out / "summary.md").read_text()
     timing = s["timing"]  # where the time went, summed over the episodes' records
-    assert set(timing) == {"wall_s", "worker_s", "simulate_s", "render_s", "model_s"}
-    assert timing["worker_s"] >= timing["simulate_s"] + timing["model_s"] + timing["render_s"] > 0
+    assert set(timing) == {"wall_s", "worker_s", "simulate_s", "render_s", "model_s", "setup_s"}
+    assert timing["worker_s"] >= timing["simulate_s"] + timing["model_s"] + timing["render_s"] + timing["setup_s"] > 0
     assert abs(timing["simulate_s"] - sum(e["timing"]["simulate_s"] for e in lines)) < 1e-6
-    assert re.search(r"^time: [\d.]+ s wall, [\d.]+ s in workers: simulate \d+%, render \d+%, model calls \d+%, other",
+    assert re.search(r"^time: [\d.]+ s wall, [\d.]+ s in workers: simulate \d+%, render \d+%, model calls \d+%, setup \d+%, other",
                      done.stdout, re.M)
     assert (out / "success_vs_attempts.png").read_bytes()[:4] == b"\x89PNG"
 

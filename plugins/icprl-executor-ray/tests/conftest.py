@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
+
+# The test clusters are started without token authentication (loopback only): the drivers in this process must match.
+os.environ.setdefault("RAY_AUTH_MODE", "disabled")
 
 pytest.importorskip("icprl_executor_ray", reason="pip install ./plugins/icprl-executor-ray")
 sys.path.append(str(Path(__file__).parent))  # the helper modules beside this file, under --import-mode=importlib

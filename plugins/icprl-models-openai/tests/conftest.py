@@ -33,6 +33,30 @@ def scripted():
 
 
 @pytest.fixture()
+def chat_servers():
+    """Start `icprl serve`'s ChatServer on 127.0.0.1 around a model: `chat_servers(model, **options)` (options of
+    `Limits` go to its limits); all are stopped after the test."""
+    import threading
+
+    from icprl_models_openai.limits import Limits
+    from icprl_models_openai.server import ChatServer
+
+    servers = []
+
+    def start(model: Any, **options: Any) -> Any:
+        limits = Limits(**{k: options.pop(k) for k in list(options) if k in Limits.__dataclass_fields__})
+        server = ChatServer(model, "tiny", 0, limits=limits, **options)
+        threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
+        servers.append(server)
+        return server
+
+    yield start
+    for server in servers:
+        server.shutdown()
+        server.server_close()
+
+
+@pytest.fixture()
 def toss_request():
     """A real decision request of the `toss` env (its second attempt, so it has history and keyframes)."""
     from icprl_testenv.env import TossEnv

@@ -39,20 +39,12 @@ class RecordingGenerator:
 
 
 @pytest.fixture()
-def served():
-    servers = []
-
+def served(chat_servers):
     def start(**options):
         model = RecordingGenerator()
-        server = ChatServer(model, "tiny", 0, **options)
-        threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
-        servers.append(server)
-        return server, model
+        return chat_servers(model, **options), model
 
-    yield start
-    for server in servers:
-        server.shutdown()
-        server.server_close()
+    return start
 
 
 def _body(text="hello", **extra):

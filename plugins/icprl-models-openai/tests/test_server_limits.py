@@ -21,8 +21,7 @@ import pytest
 from PIL import Image
 
 from icprl_models_openai.client import ChatClient
-from icprl_models_openai.limits import Limits, image_size
-from icprl_models_openai.server import ChatServer
+from icprl_models_openai.limits import image_size
 
 FAST_S = 1.0  # every refusal must come back within this
 
@@ -67,21 +66,12 @@ def no_tracebacks(caplog):
 
 
 @pytest.fixture()
-def served():
-    servers = []
-
+def served(chat_servers):
     def start(model=None, **options):
-        limits = Limits(**{k: options.pop(k) for k in list(options) if k in Limits.__dataclass_fields__})
         model = model or Generator()
-        server = ChatServer(model, "tiny", 0, limits=limits, **options)
-        threading.Thread(target=server.serve_forever, args=(0.05,), daemon=True).start()
-        servers.append(server)
-        return server, model
+        return chat_servers(model, **options), model
 
-    yield start
-    for server in servers:
-        server.shutdown()
-        server.server_close()
+    return start
 
 
 def _body(content="hello", **extra):
