@@ -112,7 +112,7 @@ def check_env_plugin(
             if task_id in seen:
                 continue
             seen.add(task_id)
-            for label, check in _task_checks(env, name):
+            for label, check in TASK_CHECKS:
                 _run(report, f"{label} [{split} {task_id}]", lambda: check(env, name, task_id))
     with tempfile.TemporaryDirectory() as scratch:
         marker = Path(scratch) / "executed"
@@ -319,9 +319,8 @@ def _solutions(env, name: str, task_id: str) -> None:
             _fail(f"recorded solving play {list(play)} does not solve the task")
 
 
-def _task_checks(env, name: str):
-    return [("prompts", _prompts), ("codec", _codec), ("mock", _mock), ("replay", _replay),
-            ("solutions", _solutions)]
+TASK_CHECKS = [("prompts", _prompts), ("codec", _codec), ("mock", _mock), ("replay", _replay),
+               ("solutions", _solutions)]
 
 
 def _hostile(env, task_id: str, marker: Path) -> None:
@@ -356,8 +355,8 @@ def reference_path(*parts: str, anchor: str | Path | None = None) -> Path | None
     candidates = []
     if os.environ.get("ICPRL_REFERENCE"):
         candidates.append(Path(os.environ["ICPRL_REFERENCE"]))
-    for start in (Path(anchor).resolve() if anchor else Path(__file__).resolve(), Path.cwd().resolve()):
-        candidates += [folder / "shared" / "reference" for folder in start.parents]
+    for origin in (Path(anchor).resolve() if anchor else Path(__file__).resolve(), Path.cwd().resolve()):
+        candidates += [folder / "shared" / "reference" for folder in origin.parents]
     for root in candidates:
         path = root.joinpath(*parts)
         if path.exists():
