@@ -3,6 +3,12 @@
 A decision is a generator that yields model calls (`PolicyCall`, `ModelCall`) and receives their replies, so that the
 runner can batch the calls of many episodes into one model call (batch-first policies and world models). Its usage
 is the sum of what its replies carry (`models.usage_of`: policy samples and world-model predictions).
+
+A searched decision's record (`Decision.search`) is its summary (candidates, valid_samples, chosen_q, iterations, stop,
+world_model_queries, world_model_failures) and `per_candidate`, one entry per candidate in search order: its canonical
+`action`, `prior` P(a), `visits` N(a), `q` Q(a), `chosen`, and the world model's `p_succ` and `prediction` text for
+the candidate's own action text (its first such query: temperature 0 for `perturbation`, the first τ for `lcb`; null
+when the world model was never asked about that exact text), the text cut at PREDICTION_CHARS.
 """
 
 from __future__ import annotations
@@ -13,10 +19,21 @@ from typing import Any
 
 import numpy as np
 
-from icprl_core.models import DecisionRequest, Prediction, SearchConfig, Usage, WorldModelQuery, total_usage, usage_of
+from icprl_core.models import (
+    DecisionRequest,
+    Prediction,
+    SearchConfig,
+    Usage,
+    WorldModelQuery,
+    clipped,
+    total_usage,
+    usage_of,
+)
 from icprl_core.protocols import InvalidAction, ScoringStrategy
-from icprl_core.search import candidates_from_samples, puct_steps
+from icprl_core.search import Candidates, SearchResult, candidates_from_samples, puct_steps
 from icprl_core.seeds import derive_seed
+
+PREDICTION_CHARS = 2_000  # of a world model's prediction text kept per candidate in the record
 
 
 @dataclass
@@ -75,7 +92,7 @@ class Agent:
             return Decision(samples[0], {"stop": "no_valid_sample", "samples": len(samples)})
         actions = [codec.parse(text) for text in found.actions]
         plans: dict[tuple[int, int], list[tuple[str, float]]] = {}
-        cache: dict[tuple[str, float], float] = {}
+        cache: dict[tuple[str, float], Prediction] = {}
         failures: list[tuple[str, float]] = []  # unusable world-model replies (scored neutrally by the backend)
 
         def plan(i: int, k: int) -> list[tuple[str, float]]:
@@ -105,22 +122,53 @@ class Agent:
                 "stop": result.stop,
                 "world_model_queries": len(cache),
                 "world_model_failures": len(failures),
+                "per_candidate": self._per_candidate(found, result, [plan(i, 0) for i in range(len(actions))], cache),
             },
         )
+
+    def _per_candidate(
+        self,
+        found: Candidates,
+        result: SearchResult,
+        first_plans: list[list[tuple[str, float]]],
+        cache: dict[tuple[str, float], Prediction],
+    ) -> list[dict[str, Any]]:
+        """The candidates as the record keeps them (module docstring): prior, visits, Q, chosen, and what the world
+        model said about each candidate's own action text."""
+        rows = []
+        for i, text in enumerate(found.actions):
+            # its own query in its first plan, else any query of that exact text (as another candidate's neighbor)
+            own = [self._key(q) for q in first_plans[i] if q[0] == text] + [q for q in cache if q[0] == text]
+            said = next((cache[key] for key in own if key in cache), None)
+            row = {
+                "action": text,
+                "prior": found.prior[i],
+                "visits": result.n[i],
+                "q": result.q[i],
+                "chosen": i == result.chosen,
+                "p_succ": None if said is None else float(said.p_succ),
+                "prediction": None if said is None else clipped(said.text, PREDICTION_CHARS),
+            }
+            if said is not None and said.failed:
+                row["failed"] = True  # an unusable reply, scored neutrally by the backend
+            rows.append(row)
+        return rows
 
     def _key(self, query: tuple[str, float]) -> tuple[str, float]:
         """The cache key of a query: a world model blind to temperature is asked (text, 0.0) once for every τ."""
         return query if self.world_model_uses_temperature else (query[0], 0.0)
 
-    def _combine(self, queries: list[tuple[str, float]], cache: dict[tuple[str, float], float]) -> tuple[float, float]:
-        score = self.strategy.combine([cache[self._key(q)] for q in queries], self.config)
+    def _combine(
+        self, queries: list[tuple[str, float]], cache: dict[tuple[str, float], Prediction]
+    ) -> tuple[float, float]:
+        score = self.strategy.combine([float(cache[self._key(q)].p_succ) for q in queries], self.config)
         return score.v, score.mu_p
 
     def _fetch(
         self,
         request: DecisionRequest,
         queries: list[tuple[str, float]],
-        cache: dict[tuple[str, float], float],
+        cache: dict[tuple[str, float], Prediction],
         failures: list[tuple[str, float]],
         spent: list[Usage | None],
     ) -> Generator[Call, Any, None]:
@@ -135,7 +183,7 @@ class Agent:
         ]
         predictions: list[Prediction] = yield ModelCall(calls)
         for query, prediction in zip(todo, predictions):
-            cache[query] = float(prediction.p_succ)
+            cache[query] = prediction
             spent.append(usage_of(prediction))
             if prediction.failed:
                 failures.append(query)

@@ -112,6 +112,13 @@ def usage_of(answer: Any) -> Usage | None:
     return getattr(answer, "usage", None)
 
 
+def clipped(text: str, limit: int) -> str:
+    """The text cut to `limit` characters, saying how many were cut (model text kept in records and pages bounded)."""
+    if len(text) <= limit:
+        return text
+    return text[:limit] + f"\n[… {len(text) - limit} more characters not shown]"
+
+
 class StepRecord(BaseModel):
     """One action inside an attempt, as the results file keeps it."""
 

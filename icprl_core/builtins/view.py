@@ -36,7 +36,7 @@ from PIL import Image
 from pydantic import ValidationError
 
 from icprl_core import hookimpl
-from icprl_core.models import EpisodeRecord
+from icprl_core.models import EpisodeRecord, clipped
 from icprl_core.results import EPISODES, atomic_write
 
 ASSETS = Path(__file__).with_name("view_assets")
@@ -87,9 +87,7 @@ def run_config(run_dir: Path) -> dict[str, Any]:
 
 
 def clip(text: str | None) -> str | None:
-    if text is None or len(text) <= MAX_TEXT:
-        return text
-    return text[:MAX_TEXT] + f"\n[… {len(text) - MAX_TEXT} more characters not shown]"
+    return None if text is None else clipped(text, MAX_TEXT)
 
 
 def record_for_page(record: EpisodeRecord) -> dict[str, Any]:
