@@ -77,7 +77,8 @@ class Registry:
         disabled = {n.strip() for n in os.environ.get(DISABLE_ENV, "").split(",") if n.strip()}
         seen: set[tuple[str, str]] = set()
         for ep in importlib.metadata.entry_points(group=GROUP):
-            dist_name, dist_version = (ep.dist.name, ep.dist.version) if ep.dist else ("?", "?")
+            meta = ep.dist.metadata if ep.dist else {}  # parsed once: `dist.name` and `dist.version` each parse it
+            dist_name, dist_version = meta.get("Name", "?"), meta.get("Version", "?")
             if ep.name in disabled or (ep.name, dist_name) in seen:
                 continue
             seen.add((ep.name, dist_name))

@@ -177,8 +177,9 @@ def episode_record(
 def text_only(env: Any) -> Observation:
     """The observation for models that declare `uses_images = False` (MOCK, the oracle): the text state, blank images,
     nothing drawn (an env that is not a PhysicsEnv may have to draw)."""
-    if hasattr(env, "text_observation"):
-        return env.text_observation
+    observation = getattr(env, "text_observation", None)  # a property: built once (hasattr would build it twice)
+    if observation is not None:
+        return observation
     return env.observation.model_copy(update={"image": BLANK_IMAGE, "annotated": BLANK_IMAGE, "initial": None})
 
 

@@ -16,8 +16,9 @@ from icprl_envs_angrybirds.codec import AngryBirdsCodec, Shot
 from icprl_envs_angrybirds.levels import Level
 from icprl_envs_angrybirds.physics import ShotReport, World
 from icprl_envs_angrybirds.prompts import prompt_pieces
-from icprl_envs_angrybirds.render import IMAGE_SHAPE, annotate_world, render_world
 from icprl_envs_angrybirds.tasks import TaskFile, packaged_tasks, read_task_file
+
+IMAGE_SHAPE = (352, 560)  # (h, w): a 17.5-unit-wide level at 32 px per unit
 
 
 def _protocol(max_birds: int) -> BenchmarkProtocol:
@@ -61,10 +62,12 @@ class AngryBirdsEnv(PhysicsEnv):
             self.protocol = _protocol(len(level.birds))
 
     def _outcome(self, report: ShotReport) -> StepOutcome:
+        from icprl_envs_angrybirds.render import render_world
         world = self.world
         keyframes = []
         if self.record_keyframes and report.poses:
-            keyframes = [render_world(world, report.poses[i]) for i in keyframe_indices(len(report.poses))]
+            keyframes = [render_world(world, self.image_shape, report.poses[i])
+                         for i in keyframe_indices(len(report.poses))]
         events = list(report.events)
         events.append(f"{world.pigs_left} of {world.pigs_total} pigs left; {len(world.birds_left)} birds left.")
         return StepOutcome(
@@ -86,9 +89,11 @@ class AngryBirdsEnv(PhysicsEnv):
         return self.world.progress() if self.world else 0.0
 
     def _render_raw(self) -> np.ndarray:
-        return render_world(self.world)
+        from icprl_envs_angrybirds.render import render_world
+        return render_world(self.world, self.image_shape)
 
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        from icprl_envs_angrybirds.render import annotate_world
         return annotate_world(self.world, raw)
 
     def _state_text(self) -> str:

@@ -10,7 +10,6 @@ from PIL import Image, ImageDraw, ImageFont
 
 from icprl_envs_angrybirds.physics import Pose, Thing, World
 
-IMAGE_SHAPE = (352, 560)  # (h, w): a 17.5-unit-wide level at 32 px per unit
 BELOW_GROUND = 1.0  # units of ground shown under the surface
 MARGIN_BEHIND, MARGIN_AHEAD, MIN_VIEW = 2.5, 1.5, 12.0  # units
 LABEL_LIFT = 0.25  # units above a pig or TNT
@@ -36,8 +35,8 @@ class View:
     """World units → pixels for a level: from behind the slingshot to past the farthest object (inside the level's
     width, at least MIN_VIEW units), the ground near the bottom edge. Fixed per level, so every frame aligns."""
 
-    def __init__(self, world: World) -> None:
-        h, w = IMAGE_SHAPE
+    def __init__(self, world: World, shape: tuple[int, int]) -> None:
+        h, w = shape
         sling_x = world.level.slingshot[0]
         far = max((o.x for o in world.level.objects), default=sling_x + MIN_VIEW)
         self.left = max(-world.half_width, sling_x - MARGIN_BEHIND)
@@ -68,11 +67,11 @@ def _draw_bird_icon(draw: ImageDraw.ImageDraw, center, radius: float, kind: str)
     draw.ellipse([cx - radius, cy - radius, cx + radius, cy + radius], fill=BIRD[kind], outline=OUTLINE)
 
 
-def render_world(world: World, pose: Pose | None = None) -> np.ndarray:
-    """The side view of the world (IMAGE_SHAPE × 3, uint8), now or at a recorded pose."""
+def render_world(world: World, shape: tuple[int, int], pose: Pose | None = None) -> np.ndarray:
+    """The side view of the world (shape (h, w) × 3, uint8), now or at a recorded pose."""
     pose = world.pose() if pose is None else pose
-    view = View(world)
-    h, w = IMAGE_SHAPE
+    view = View(world, shape)
+    h, w = shape
     image = Image.new("RGB", (w, h), SKY)
     draw = ImageDraw.Draw(image)
     _, ground_y = view(0, world.catalog.ground_top)
@@ -109,8 +108,8 @@ def annotate_world(world: World, raw: np.ndarray) -> np.ndarray:
     """The view with "Slingshot", pig ids P1.., block ids B1.., TNT ids T1.. and a ruler in world units."""
     image = Image.fromarray(raw)
     draw = ImageDraw.Draw(image)
-    view = View(world)
-    h, w = IMAGE_SHAPE
+    h, w = raw.shape[:2]
+    view = View(world, (h, w))
     _, ground_y = view(0, world.catalog.ground_top)
     step = 1 if view.scale >= 24 else 2
     for x in range(math.ceil(view.left), math.floor(view.right) + 1):

@@ -15,7 +15,7 @@ from icprl_core.tasks import UnknownSplit, UnknownTask
 from icprl_core.testing import check_env_plugin
 from icprl_envs_angrybirds import GYM_ID
 from icprl_envs_angrybirds.env import AngryBirdsEnv
-from icprl_envs_angrybirds.render import IMAGE_SHAPE
+from icprl_envs_angrybirds.env import IMAGE_SHAPE
 from icprl_envs_angrybirds.tasks import packaged_tasks
 
 

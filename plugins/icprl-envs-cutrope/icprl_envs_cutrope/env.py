@@ -18,7 +18,6 @@ from icprl_envs_cutrope.levels import HEIGHT, WIDTH, Level
 from icprl_envs_cutrope.physics import FPS, CutRopeWorld
 from icprl_envs_cutrope.play import MAX_STEPS, WINDOW, scene_view, step_world, window_of
 from icprl_envs_cutrope.prompts import prompt_pieces
-from icprl_envs_cutrope.render import annotate_world, render_world
 from icprl_envs_cutrope.tasks import read_task_set, task_index
 
 
@@ -60,9 +59,11 @@ class CutRopeEnv(PhysicsEnv):
         return self.world.progress() if self.world is not None else 0.0
 
     def _render_raw(self) -> np.ndarray:
+        from icprl_envs_cutrope.render import render_world
         return render_world(self.world)
 
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        from icprl_envs_cutrope.render import annotate_world
         return annotate_world(self.world, raw)
 
     def _state_text(self) -> str:
@@ -94,12 +95,14 @@ class CutRopeEnv(PhysicsEnv):
     # ---- this env ------------------------------------------------------------------------------------------------
     def _initial_frame(self) -> np.ndarray:
         """The raw screenshot of the level's start (a fresh world, so it holds after `restore` too)."""
+        from icprl_envs_cutrope.render import render_world
         if self._initial is None or self._initial[0] != self.task_id:
             self._initial = (self.task_id, render_world(CutRopeWorld(self._levels[self.task_id])))
         return self._initial[1]
 
     def _step(self, action: CutRopeAction | None) -> StepOutcome:
         """One step's window, rendering only the keyframes; those after an early end repeat the final state."""
+        from icprl_envs_cutrope.render import render_world
         world = self.world
         frames = max(1, round(window_of(action) * FPS))
         wanted = keyframe_indices(frames) if self.record_keyframes else []

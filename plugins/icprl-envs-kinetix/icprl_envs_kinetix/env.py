@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,8 +16,10 @@ from icprl_envs_kinetix.codec import KinetixAction, KinetixCodec, codec_for_leve
 from icprl_envs_kinetix.physics import EVENT_GOAL, EVENT_NAN, EVENT_NONE, EVENT_RED, KinetixWorld
 from icprl_envs_kinetix.play import MAX_DECISIONS, REPEAT, run_window
 from icprl_envs_kinetix.prompts import fill, prompt_pieces
-from icprl_envs_kinetix.render import SceneRenderer
 from icprl_envs_kinetix.tasks import ENV_NAME, OfficialLevels, OwnLevels, official_level_dir
+
+if TYPE_CHECKING:
+    from icprl_envs_kinetix.render import SceneRenderer
 
 IMAGE_SIZE = 320
 OUTCOMES = {EVENT_GOAL: "success", EVENT_RED: "fail_red", EVENT_NAN: "nan_terminated", EVENT_NONE: "running"}
@@ -68,17 +71,28 @@ class KinetixEnv(PhysicsEnv):
         self.tasks = self.levels.index
         self.codec = KinetixCodec()
         self.world: KinetixWorld | None = None
-        self.renderer: SceneRenderer | None = None
+        self._renderer: SceneRenderer | None = None
+        self._controls = ""
         self.env_step = 0
 
     # ---- PhysicsEnv ---------------------------------------------------------------------------------------------
     def _load(self, task_id: str) -> None:
         level = self.levels.level(task_id)
         self.world = KinetixWorld(level)
-        self.renderer = SceneRenderer(self.world, self.image_shape)
+        self._renderer = None
         self.codec = codec_for_level(level)
         self.protocol = protocol_for(self.codec.instructions)
+        self._controls = self._describe_controls()
         self.env_step = 0
+
+    @property
+    def renderer(self) -> SceneRenderer | None:
+        """The level's renderer, made on the first drawing (a run whose models read no image draws nothing)."""
+        if self._renderer is None and self.world is not None:
+            from icprl_envs_kinetix.render import SceneRenderer
+
+            self._renderer = SceneRenderer(self.world, self.image_shape)
+        return self._renderer
 
     def _apply(self, action: KinetixAction) -> StepOutcome:
         action = self.codec.canonical(action)
@@ -139,9 +153,8 @@ class KinetixEnv(PhysicsEnv):
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
         return raw if self.renderer is None else self.renderer.annotated(raw)
 
-    def _state_text(self) -> str:
-        if self.world is None:
-            return ""
+    def _describe_controls(self) -> str:
+        """What each entry of the level's action drives (the level's, fixed while it is played)."""
         level = self.world.level
         controls = []
         for i, slot in enumerate(self.codec.motor_slots):
@@ -150,10 +163,15 @@ class KinetixEnv(PhysicsEnv):
         for i, slot in enumerate(self.codec.thruster_slots):
             n = sum(1 for t in level.active_thrusters() if level.env_state.thruster[t].thruster_binding == slot)
             controls.append(f"T{i + 1} fires {n} thruster{'s' if n > 1 else ''}")
+        return "; ".join(controls) or "no controls"
+
+    def _state_text(self) -> str:
+        if self.world is None:
+            return ""
         return fill(
             "state",
             task_id=self.task_id or "",
-            controls="; ".join(controls) or "no controls",
+            controls=self._controls,
             length=self.codec.length,
             decision=min(self._steps + 1, MAX_DECISIONS),
             max_decisions=MAX_DECISIONS,

@@ -15,7 +15,6 @@ from icprl_envs_pool.codec import PoolCodec, PoolShot
 from icprl_envs_pool.physics import BallSystem, ShotResult, default_physics
 from icprl_envs_pool.play import MAX_SHOTS, Shot, free_spot, take_shot
 from icprl_envs_pool.prompts import fill, prompt_pieces
-from icprl_envs_pool.render import render_table
 from icprl_envs_pool.rules import CUE, NINE, judge, lowest_ball
 from icprl_envs_pool.tasks import PoolTask, default_tasks, read_task_file
 
@@ -112,6 +111,7 @@ class PoolEnv(PhysicsEnv):
 
     def _keyframes(self, shot: Shot) -> list[np.ndarray]:
         """The 5 frames uniformly spaced over the shot (drawn only for those 5 instants)."""
+        from icprl_envs_pool.render import render_table
         frames = 60
         result = shot.result
         times = [result.duration * (k + 1) / frames for k in keyframe_indices(frames)]
@@ -147,9 +147,11 @@ class PoolEnv(PhysicsEnv):
         return balls
 
     def _render_raw(self) -> np.ndarray:
+        from icprl_envs_pool.render import render_table
         return render_table(self.phys, self._balls_shown(), self.image_shape)
 
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        from icprl_envs_pool.render import render_table
         balls = self._balls_shown()
         target = lowest_ball(balls)
         return render_table(self.phys, balls, self.image_shape, labels=True, aim=(CUE, target) if target else None)

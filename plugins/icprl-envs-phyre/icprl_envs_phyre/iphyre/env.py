@@ -13,7 +13,6 @@ from icprl_envs_phyre.iphyre.codec import IPhyreCodec, IPhyrePlan
 from icprl_envs_phyre.iphyre.game import Game
 from icprl_envs_phyre.iphyre.physics import MAX_TIME, SCREEN, Pose, Rollout, initial_pose, run_plan
 from icprl_envs_phyre.iphyre.prompts import prompt_pieces
-from icprl_envs_phyre.iphyre.render import render_annotated, render_scene
 from icprl_envs_phyre.iphyre.tasks import ENV_NAME, GameSet, load_iphyre_package, load_own, load_task_file, task_index
 
 DEFAULT_FPS = 10  # DeepPHY's IPHYRE(game, fps=10); 60 is the original's default
@@ -84,6 +83,7 @@ class IPhyreEnv(PhysicsEnv):
         self._set_game(self.games.game(task_id))
 
     def _apply(self, action: Action) -> StepOutcome:
+        from icprl_envs_phyre.iphyre.render import render_annotated, render_scene
         action = self.codec.parse(self.codec.format(action))  # an Action given directly is checked like text
         rollout = run_plan(self.game.params, action.clicks, self.fps, record_poses=self.record_keyframes)
         self._pose = rollout.final
@@ -136,9 +136,11 @@ class IPhyreEnv(PhysicsEnv):
         return sum(1 for _, y in balls if y > SCREEN) / len(balls)
 
     def _render_raw(self) -> np.ndarray:
+        from icprl_envs_phyre.iphyre.render import render_scene
         return render_scene(self.game.params, self._pose)
 
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        from icprl_envs_phyre.iphyre.render import render_annotated
         return render_annotated(self.game.params, self._pose, raw, self._caption)
 
     def _state_text(self) -> str:

@@ -18,7 +18,6 @@ from icprl_core.protocols import InvalidAction
 from icprl_envs_phyre.phyre.codec import GRID, BallAction, CellAction, PhyreCodec
 from icprl_envs_phyre.phyre.physics import SUCCESS_STEPS, TIME_STEP
 from icprl_envs_phyre.phyre.prompts import prompt_pieces
-from icprl_envs_phyre.phyre.render import annotate_grid, render_scene
 from icprl_envs_phyre.phyre.scene import SCENE_SIZE, Task
 from icprl_envs_phyre.phyre.simulator import TaskSimulator
 from icprl_envs_phyre.phyre.tasks import task_set
@@ -70,6 +69,7 @@ class PhyreEnv(PhysicsEnv):
         self.task = self._by_id[task_id]
 
     def _apply(self, action: Action) -> StepOutcome:
+        from icprl_envs_phyre.phyre.render import render_scene
         if not isinstance(action, (CellAction, BallAction)):
             raise TypeError(f"not a phyre action: {type(action).__name__}")
         evaluation = self.simulator(self.task.task_id).evaluate(action.normalized(), record_poses=self.record_keyframes)
@@ -101,9 +101,11 @@ class PhyreEnv(PhysicsEnv):
 
     def _render_raw(self) -> np.ndarray:
         """The task's initial scene: every attempt starts from it (the keyframes show what an action did)."""
+        from icprl_envs_phyre.phyre.render import render_scene
         return render_scene(self.task.scene, self.image_shape[0])
 
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
+        from icprl_envs_phyre.phyre.render import annotate_grid
         return annotate_grid(raw)
 
     def _state_text(self) -> str:
