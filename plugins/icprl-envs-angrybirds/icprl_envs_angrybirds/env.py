@@ -62,10 +62,11 @@ class AngryBirdsEnv(PhysicsEnv):
             self.protocol = _protocol(len(level.birds))
 
     def _outcome(self, report: ShotReport) -> StepOutcome:
-        from icprl_envs_angrybirds.render import render_world
         world = self.world
         keyframes = []
         if self.record_keyframes and report.poses:
+            from icprl_envs_angrybirds.render import render_world
+
             keyframes = [render_world(world, self.image_shape, report.poses[i])
                          for i in keyframe_indices(len(report.poses))]
         events = list(report.events)

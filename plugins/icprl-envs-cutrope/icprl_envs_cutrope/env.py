@@ -21,6 +21,13 @@ from icprl_envs_cutrope.prompts import prompt_pieces
 from icprl_envs_cutrope.tasks import read_task_set, task_index
 
 
+def draw(world: CutRopeWorld) -> np.ndarray:
+    """The raw frame of a world; the drawing code (and PIL) loads with the first frame drawn."""
+    from icprl_envs_cutrope.render import render_world
+
+    return render_world(world)
+
+
 class CutRopeEnv(PhysicsEnv):
     """Cut the Rope, headless and judged automatically: success is the candy reaching Om Nom's mouth."""
 
@@ -59,8 +66,7 @@ class CutRopeEnv(PhysicsEnv):
         return self.world.progress() if self.world is not None else 0.0
 
     def _render_raw(self) -> np.ndarray:
-        from icprl_envs_cutrope.render import render_world
-        return render_world(self.world)
+        return draw(self.world)
 
     def _render_annotated(self, raw: np.ndarray) -> np.ndarray:
         from icprl_envs_cutrope.render import annotate_world
@@ -95,14 +101,12 @@ class CutRopeEnv(PhysicsEnv):
     # ---- this env ------------------------------------------------------------------------------------------------
     def _initial_frame(self) -> np.ndarray:
         """The raw screenshot of the level's start (a fresh world, so it holds after `restore` too)."""
-        from icprl_envs_cutrope.render import render_world
         if self._initial is None or self._initial[0] != self.task_id:
-            self._initial = (self.task_id, render_world(CutRopeWorld(self._levels[self.task_id])))
+            self._initial = (self.task_id, draw(CutRopeWorld(self._levels[self.task_id])))
         return self._initial[1]
 
     def _step(self, action: CutRopeAction | None) -> StepOutcome:
         """One step's window, rendering only the keyframes; those after an early end repeat the final state."""
-        from icprl_envs_cutrope.render import render_world
         world = self.world
         frames = max(1, round(window_of(action) * FPS))
         wanted = keyframe_indices(frames) if self.record_keyframes else []
@@ -110,10 +114,10 @@ class CutRopeEnv(PhysicsEnv):
 
         def on_frame(frame: int) -> None:
             if frame in wanted:
-                shots[frame] = render_world(world)
+                shots[frame] = draw(world)
 
         step_world(world, action, on_frame if wanted else None)
-        final = render_world(world) if any(i not in shots for i in wanted) else None
+        final = draw(world) if any(i not in shots for i in wanted) else None
         state = world.state
         return StepOutcome(
             solved=state.status == "eaten",

@@ -83,13 +83,14 @@ class IPhyreEnv(PhysicsEnv):
         self._set_game(self.games.game(task_id))
 
     def _apply(self, action: Action) -> StepOutcome:
-        from icprl_envs_phyre.iphyre.render import render_annotated, render_scene
         action = self.codec.parse(self.codec.format(action))  # an Action given directly is checked like text
         rollout = run_plan(self.game.params, action.clicks, self.fps, record_poses=self.record_keyframes)
         self._pose = rollout.final
         self._caption = f"t = {rollout.steps / self.fps:.1f} s"
         keyframes = []
         if self.record_keyframes:
+            from icprl_envs_phyre.iphyre.render import render_annotated, render_scene
+
             first = rollout.steps - len(rollout.poses)  # steps done before the first recorded pose
             for k in keyframe_indices(len(rollout.poses)):
                 pose = rollout.poses[k]

@@ -69,7 +69,6 @@ class PhyreEnv(PhysicsEnv):
         self.task = self._by_id[task_id]
 
     def _apply(self, action: Action) -> StepOutcome:
-        from icprl_envs_phyre.phyre.render import render_scene
         if not isinstance(action, (CellAction, BallAction)):
             raise TypeError(f"not a phyre action: {type(action).__name__}")
         evaluation = self.simulator(self.task.task_id).evaluate(action.normalized(), record_poses=self.record_keyframes)
@@ -90,6 +89,8 @@ class PhyreEnv(PhysicsEnv):
             events.append(f"Everything came to rest after {result.all_asleep_step * TIME_STEP:.2f} s.")
         keyframes = []
         if self.record_keyframes and result.poses:
+            from icprl_envs_phyre.phyre.render import render_scene
+
             size = self.image_shape[0]
             keyframes = [
                 render_scene(self.task.scene, size, result.poses[i], ball) for i in keyframe_indices(len(result.poses))
