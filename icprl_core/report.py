@@ -12,21 +12,12 @@ from typing import Any
 
 from icprl_core.metrics import EnvSummary, summarize_env
 from icprl_core.models import Usage
+from icprl_core.paper import COLUMNS, METRIC, PAPER_MOCK, TABLE3
 from icprl_core.results import EPISODES, ResultsFile, atomic_write
 
 SUMMARY_JSON = "summary.json"
 SUMMARY_MD = "summary.md"
 PLOT = "success_vs_attempts.png"
-
-# The paper's MOCK row (Table 3), S.R. in % at the attempts it reports: shown beside measured rows for reference.
-PAPER_MOCK = {
-    "phyre": {1: 1.50, 10: 10.80},
-    "iphyre": {1: 23.33, 10: 53.33},
-    "kinetix": {1: 21.40},
-    "pooltool": {1: 2.33, 15: 48.00},
-    "angrybirds": {1: 17.65},
-    "cutrope": {1: 11.36},
-}
 
 
 def agent_label(summary: EnvSummary | dict[str, Any]) -> str:
@@ -98,6 +89,21 @@ def markdown_table(runs: list[dict[str, Any]], paper_mock: bool = True) -> str:
                 f"| {agent_label(s)} | {env} | {s['episodes']} | {s['runs']} | {avg} | {auc} | {s.get('errors', 0)} |"
             )
     return "\n".join(lines + usage_table(runs)) + "\n"
+
+
+def paper_table(envs: list[str]) -> list[str]:
+    """The paper's reported rows (Table 3) for the envs given, in its columns (lines of a Markdown table; none when
+    no env given is in the table)."""
+    columns = [(env, k) for env, k in COLUMNS if env in envs]
+    if not columns:
+        return []
+    lines = ["", f"The paper's Table 3, as reported: {METRIC}.", "",
+             "| # | Policy | World model | " + " | ".join(f"{env} Att. {k}" for env, k in columns) + " |",
+             "|" + "---|" * (3 + len(columns))]
+    for row in TABLE3:
+        cells = [f"{row.rates(env)[k]:.2f}%" for env, k in columns]
+        lines.append(f"| {row.row:02d} | {row.policy} | {row.world_model or '–'} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def usage_table(runs: list[dict[str, Any]]) -> list[str]:
@@ -224,6 +230,8 @@ def merge_report(directories: list[Path], out: Path, group_by: str | None = None
     paths."""
     runs = [load_summary(d) for d in directories]
     text = markdown_table(runs) + (f"\n{group_table(directories, group_by)}" if group_by else "")
+    paper = paper_table(sorted({env for run in runs for env in run}))
+    text += "\n".join(paper) + "\n" if paper else ""
     out.mkdir(parents=True, exist_ok=True)
     table, plot = out / "report.md", out / "report.png"
     atomic_write(table, text)
