@@ -82,3 +82,20 @@ def test_the_report_lists_the_papers_rows_for_its_envs_only():
     assert "| 36 | Qwen-7B (P&I GRPO) | Qwen-7B (P&I) | 18.96% | 0.00% | 71.00% |" in lines
     assert any("S.R. (%)" in line for line in lines)
     assert paper_table(["toss"]) == []
+
+
+def test_icprl_report_puts_the_papers_rows_below_its_table(tmp_path):
+    import json
+
+    from icprl_core.report import merge_report
+
+    summary = {"policy": "mock", "world_model": None, "strategy": None, "episodes": 2, "runs": 1,
+               "success_rate_at": {"1": 0.5, "2": 0.5}, "success_rate_at_std": {"1": None, "2": None},
+               "avg_attempts": 1.0, "auccess": 0.5}
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "summary.json").write_text(json.dumps({"phyre": summary}))
+    table, _ = merge_report([tmp_path / "run"], tmp_path / "rep")
+    measured, paper = table.read_text().split("The paper's Table 3, as reported:")
+    assert "| MOCK (paper) | – | 1.50% | – |" in measured and "| mock | – | 50.00% | 50.00% |" in measured
+    assert "| # | Policy | World model | phyre Att. 1 | phyre Att. 10 |" in paper
+    assert "| 11 | GPT-o3 | – | 3.03% | 30.77% |" in paper and "kinetix" not in paper
