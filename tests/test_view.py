@@ -1,7 +1,8 @@
 """`icprl view`: the static site of a run, read in a real headless Chromium, and `--serve`.
 
 The runs are of the test env `toss` (a mock run of two runs with one hostile answer written into it, and an oracle-
-search run), bench'd in a throwaway venv that has the plugin installed. Browser tests need Debian's `chromium` and
+search run with one hostile world-model prediction and token usage written into its records), bench'd in a throwaway
+venv that has the plugin installed, and a small PHYRE run for the paper's rows. Browser tests need Debian's `chromium` and
 `chromium-driver` and the `selenium` package (`.ci/run` installs the browser); without them they skip, saying which
 is missing. With `ICPRL_VIEW_SCREENSHOTS=DIR` set, a test also builds the site of a small I-PHYRE + PHYRE run and
 saves screenshots of its overview and of one episode page into DIR (the README's images come from there).
@@ -30,6 +31,8 @@ CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-back
                   "--disable-component-update", "--disable-sync", "--no-first-run", "--window-size=1300,1000"]
 HOSTILE_ANSWER = '<script>window.__pwned = 1</script><img src="x" onerror="window.__pwned = 2">Angle: 45'
 HOSTILE_ERROR = "expected 'Angle: A, Power: P', got '<b>bold</b><script>window.__pwned = 3</script>'"
+HOSTILE_PREDICTION = '<script>window.__pwned = 4</script><b>the ball</b> <img src="x" onerror="window.__pwned = 5">'
+USAGE = {"tokens_in": 1200, "tokens_out": 34, "cached": 200, "replayed": 1, "cost": 0.0031}
 
 
 def _missing_browser() -> str | None:
@@ -57,6 +60,24 @@ def _make_hostile(run: Path) -> str:
     return target["task_id"]
 
 
+def _make_hostile_prediction_with_usage(run: Path) -> str:
+    """Give every attempt of the run a model's usage (the summary re-made from the records), and one candidate of
+    the first attempt of the first task a prediction holding HTML; returns that task's id."""
+    from icprl_core.metrics import summarize
+    from icprl_core.models import EpisodeRecord
+    from icprl_core.report import write_summary
+
+    path = run / "episodes.jsonl"
+    records = [json.loads(line) for line in path.read_text().splitlines()]
+    for record in records:
+        for attempt in record["attempts"]:
+            attempt["usage"] = USAGE
+    records[0]["attempts"][0]["search"][0]["per_candidate"][-1]["prediction"] = HOSTILE_PREDICTION
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+    write_summary(run, summarize([EpisodeRecord.model_validate(r) for r in records]), plot=False)
+    return records[0]["task_id"]
+
+
 @pytest.fixture(scope="module")
 def runs(plugin_venv: PluginVenv, tmp_path_factory) -> dict:
     root = tmp_path_factory.mktemp("view-runs")
@@ -64,7 +85,18 @@ def runs(plugin_venv: PluginVenv, tmp_path_factory) -> dict:
     plugin_venv.icprl("bench", "--env", "toss", "--runs", "2", "--out", str(mock), check=True)
     plugin_venv.icprl("bench", "--env", "toss", "--world-model", "oracle", "--samples", "4", "--budget", "4",
                       "--out", str(oracle), check=True)
-    return {"mock": mock, "oracle": oracle, "hostile_task": _make_hostile(mock)}
+    return {"mock": mock, "oracle": oracle, "hostile_task": _make_hostile(mock),
+            "hostile_prediction_task": _make_hostile_prediction_with_usage(oracle)}
+
+
+@pytest.fixture(scope="module")
+def paper_site(plugin_venv: PluginVenv, tmp_path_factory) -> Path:
+    """The site of a small PHYRE run: an env of the paper's Table 3."""
+    root = tmp_path_factory.mktemp("view-phyre")
+    plugin_venv.icprl("bench", "--env", "phyre", "--tasks", "2", "--attempts", "2", "--out", str(root / "run"),
+                      check=True)
+    plugin_venv.icprl("view", str(root / "run"), "--out", str(root / "site"), "--replays", "none", check=True)
+    return root / "site"
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +137,21 @@ def test_the_site_is_self_contained(site: Path, runs: dict):
     assert first["steps"][0]["parsed"] is None and "angle" in first["steps"][0]["parse_error"].lower()
     assert all(a["matches"] for ep in episode["episodes"] for a in ep["replay"]["attempts"])
     oracle = next(ep for ep in episode["episodes"] if ep["column"] == 2)
-    assert "candidates" in oracle["record"]["attempts"][0]["search"][0]
+    search = oracle["record"]["attempts"][0]["search"][0]
+    assert len(search["per_candidate"]) == search["candidates"] and env["paper"] == []
+    assert data["runs"][1]["summary"]["toss"]["usage"]["tokens_in"] == USAGE["tokens_in"] * sum(
+        r["attempts_used"] for r in map(json.loads, (runs["oracle"] / "episodes.jsonl").read_text().splitlines()))
+
+
+def test_the_site_carries_the_papers_rows_for_a_paper_env(paper_site: Path):
+    from icprl_core.paper import METRIC, TABLE3
+
+    data = _site_data(paper_site)
+    (env,) = data["envs"]
+    assert data["paper_metric"] == METRIC
+    assert [r["row"] for r in env["paper"]] == [r.row for r in TABLE3]
+    gpt = next(r for r in env["paper"] if r["label"] == "GPT-o3")
+    assert gpt["rates"] == {"1": 3.03, "10": 30.77}
 
 
 def test_replays_are_cached_and_chosen_by_replays(plugin_venv: PluginVenv, site: Path, runs: dict, tmp_path):
@@ -307,6 +353,82 @@ def test_an_answer_holding_script_shows_as_text_and_runs_nothing(browser, site: 
     assert _errors(browser) == []
 
 
+def _open_attempts(section):
+    from selenium.webdriver.common.by import By
+
+    for attempt in section.find_elements(By.CSS_SELECTOR, "details.attempt"):
+        if not attempt.get_attribute("open"):
+            attempt.find_element(By.TAG_NAME, "summary").click()
+
+
+@needs_browser
+def test_episode_page_shows_the_search_candidates_and_the_attempts_usage(browser, site: Path, runs: dict):
+    from selenium.webdriver.common.by import By
+
+    n = [t for t, _ in _site_data(site)["envs"][0]["tasks"]].index(runs["hostile_prediction_task"])
+    record = next(ep for ep in _episode_data(site, 0, n)["episodes"] if ep["column"] == 2)["record"]
+    _open(browser, site, f"#/task/0/{n}")
+    section = _wait(browser, lambda d: d.find_element(By.CSS_SELECTOR, "section.episode[data-column='2']"))
+    _open_attempts(section)
+    tables = section.find_elements(By.CSS_SELECTOR, "table.candidates")
+    assert len(tables) == len(record["attempts"])  # one decision per attempt in `toss`
+    for table, attempt in zip(tables, record["attempts"]):
+        (search,) = attempt["search"]
+        rows = table.find_elements(By.CSS_SELECTOR, "tbody tr")
+        assert len(rows) == search["candidates"]
+        (chosen,) = table.find_elements(By.CSS_SELECTOR, "tbody tr.chosen")
+        assert chosen.find_element(By.TAG_NAME, "code").text == attempt["action_text"]
+        assert "★ chosen" in chosen.text
+        for row, candidate in zip(rows, search["per_candidate"]):
+            cells = [td.text for td in row.find_elements(By.TAG_NAME, "td")]
+            assert cells[1] == candidate["action"] and cells[3] == str(candidate["visits"])
+            assert cells[2] == f"{candidate['prior']:.3f}" and cells[6] == candidate["prediction"]
+    first = tables[0].find_elements(By.CSS_SELECTOR, "tbody tr")
+    assert first[-1].find_element(By.CSS_SELECTOR, "td.prediction").text == HOSTILE_PREDICTION
+    assert all("The ball landed at" in r.find_element(By.CSS_SELECTOR, "td.prediction").text for r in first[:-1])
+    lines = section.find_elements(By.CSS_SELECTOR, ".usage-line")
+    assert len(lines) == len(record["attempts"])
+    assert lines[0].text == "Usage: 1,200 tokens in (200 cached), 34 out, 1 replayed responses, cost $0.0031"
+    time.sleep(0.3)
+    assert browser.execute_script("return window.__pwned") is None
+    assert browser.execute_script("return document.querySelectorAll('img[src=\"x\"], b').length") == 0
+    assert _errors(browser) == []
+
+
+@needs_browser
+def test_overview_shows_tokens_and_cost_per_run_and_env(browser, site: Path, runs: dict):
+    from selenium.webdriver.common.by import By
+
+    usage = _site_data(site)["runs"][1]["summary"]["toss"]["usage"]
+    _open(browser, site)
+    table = _wait(browser, lambda d: d.find_element(By.CSS_SELECTOR, "table.usage[data-env='toss']"))
+    (row,) = table.find_elements(By.CSS_SELECTOR, "tbody tr")  # the mock run reports none
+    cells = [td.text for td in row.find_elements(By.TAG_NAME, "td")]
+    assert cells == ["mock + oracle (perturbation)", "oracle", f"{usage['tokens_in']:,}", f"{usage['cached']:,}",
+                     f"{usage['tokens_out']:,}", f"{usage['replayed']:,}", f"${usage['cost']:.4f}"]
+    assert _errors(browser) == []
+
+
+@needs_browser
+def test_overview_shows_the_papers_rows_with_their_metric(browser, paper_site: Path):
+    from selenium.webdriver.common.by import By
+
+    _open(browser, paper_site)
+    summary = _wait(browser, lambda d: d.find_element(By.CSS_SELECTOR, "table.summary[data-env='phyre']"))
+    mock = summary.find_element(By.CSS_SELECTOR, "tr.paper").text
+    assert mock.startswith("MOCK (paper, Table 3)") and "1.50%" in mock and "(paper: @1, @10)" in mock
+    details = browser.find_element(By.CSS_SELECTOR, "details.paper-rows[data-env='phyre']")
+    details.find_element(By.TAG_NAME, "summary").click()
+    assert "S.R. at attempt 1, S.R. at attempt 10" in details.text and "mean of 3 runs" in details.text
+    headers = [th.text for th in details.find_elements(By.CSS_SELECTOR, "thead th")]
+    assert headers == ["#", "Policy", "World model", "Att. 1", "Att. 10"]
+    row = details.find_element(By.CSS_SELECTOR, "tr[data-row='36']")
+    assert [td.text for td in row.find_elements(By.TAG_NAME, "td")] == [
+        "#36", "Qwen-7B (P&I GRPO)", "Qwen-7B (P&I)", "14.92%", "45.56%"]
+    assert len(details.find_elements(By.CSS_SELECTOR, "tr[data-row]")) == 36
+    assert _errors(browser) == []
+
+
 @needs_browser
 def test_compare_page_lists_the_tasks_only_one_agent_solves(browser, site: Path):
     from selenium.webdriver.common.by import By
@@ -329,16 +451,26 @@ def test_screenshots_of_a_real_run(browser, tmp_path):
 
     out = Path(os.environ["ICPRL_VIEW_SCREENSHOTS"])
     out.mkdir(parents=True, exist_ok=True)
-    run, site = tmp_path / "run", tmp_path / "site"
+    mock, oracle, site = tmp_path / "mock", tmp_path / "oracle", tmp_path / "site"
     icprl = [sys.executable, "-m", "icprl_core"]
-    subprocess.run(icprl + ["bench", "--env", "iphyre", "--env", "phyre", "--tasks", "3", "--runs", "2",
-                            "--out", str(run)], check=True, capture_output=True)
-    subprocess.run(icprl + ["view", str(run), "--out", str(site)], check=True, capture_output=True)
+    envs = ["--env", "iphyre", "--env", "phyre", "--tasks", "3", "--runs", "2"]
+    subprocess.run(icprl + ["bench", *envs, "--out", str(mock)], check=True, capture_output=True)
+    subprocess.run(icprl + ["bench", *envs, "--world-model", "oracle", "--samples", "8", "--budget", "8",
+                            "--out", str(oracle)], check=True, capture_output=True)
+    subprocess.run(icprl + ["view", str(mock), str(oracle), "--out", str(site)], check=True, capture_output=True)
     _open(browser, site)
     _wait(browser, lambda d: d.execute_script("var i = document.querySelector('img.plot'); return i && i.complete"))
     browser.save_screenshot(str(out / "view-overview.png"))
-    _open(browser, site, "#/task/0/0")
-    _wait(browser, lambda d: d.find_element(By.CSS_SELECTOR, "img.replay-frame"))
-    time.sleep(1.0)
-    browser.save_screenshot(str(out / "view-episode.png"))
+    _open(browser, site, "#/task/1/0")  # PHYRE's first task, scrolled to the oracle-search run's first episode
+    oracle = "section.episode[data-column='2'] details[open]"
+    attempt = _wait(browser, lambda d: d.find_element(By.CSS_SELECTOR, oracle))
+    assert attempt.find_elements(By.CSS_SELECTOR, "table.candidates tr.chosen")
+    size = browser.get_window_size()
+    browser.set_window_size(1300, 1500)  # the attempt from its replay to its candidates
+    try:
+        browser.execute_script("document.querySelector(\"section.episode[data-column='2']\").scrollIntoView()")
+        time.sleep(1.0)
+        browser.save_screenshot(str(out / "view-episode.png"))
+    finally:
+        browser.set_window_size(size["width"], size["height"])
     assert _errors(browser) == []

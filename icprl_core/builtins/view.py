@@ -98,6 +98,9 @@ def record_for_page(record: EpisodeRecord) -> dict[str, Any]:
         attempt["error"] = clip(attempt["error"])
         for step in attempt.get("steps") or []:
             step["action_text"], step["error"] = clip(step["action_text"]), clip(step["error"])
+        for search in attempt.get("search") or []:
+            for candidate in search.get("per_candidate") or []:
+                candidate["action"], candidate["prediction"] = clip(candidate["action"]), clip(candidate["prediction"])
     return data
 
 
@@ -220,7 +223,8 @@ def js_data(call: str, data: Any) -> str:
 def build_site(run_dirs: list[Path], out: Path, replays: str = DEFAULT_REPLAYS,
                echo: Any = lambda message: None) -> Path:
     """Write the site for `run_dirs` into `out`; returns the path of its index.html."""
-    from icprl_core.report import PAPER_MOCK, agent_label, plot_png
+    from icprl_core.paper import METRIC, rows_for
+    from icprl_core.report import agent_label, plot_png
 
     out = Path(out)
     (out / "assets").mkdir(parents=True, exist_ok=True)
@@ -281,8 +285,9 @@ def build_site(run_dirs: list[Path], out: Path, replays: str = DEFAULT_REPLAYS,
         echo(f"{env_name}: {len(env['tasks'])} task pages, {replayed} episodes with replays (made or cached), "
              f"in {time.perf_counter() - started:.1f} s")
         site_envs.append({"name": env_name, "max_attempts": env["max_attempts"], "columns": env["columns"],
-                          "tasks": rows, "replayed": len(picked), "paper_mock": PAPER_MOCK.get(env_name)})
-    site = {"runs": runs, "envs": site_envs, "plot": "assets/plot.png", "generated": time.strftime("%Y-%m-%d %H:%M")}
+                          "tasks": rows, "replayed": len(picked), "paper": rows_for(env_name)})
+    site = {"runs": runs, "envs": site_envs, "plot": "assets/plot.png", "paper_metric": METRIC,
+            "generated": time.strftime("%Y-%m-%d %H:%M")}
     write_file(out / "data" / "site.js", js_data("window.ICPRL_SITE =", site))
     return out / "index.html"
 

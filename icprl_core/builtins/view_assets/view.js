@@ -72,12 +72,12 @@ function overview(app) {
     var head = el("tr", {}, ["Agent", "Run folder", "Episodes", "Runs", "S.R.@1"].concat(k > 1 ? ["S.R.@" + k] : [])
       .concat(["Avg. Att.", "AUCCESS", "Errors"]).map(function (h) { return el("th", {}, h); }));
     var body = el("tbody");
-    if (env.paper_mock) {
-      var mk = Object.keys(env.paper_mock).map(Number);
-      var last = mk.indexOf(k) >= 0 ? env.paper_mock[k] : null;
+    var mock = (env.paper || []).filter(function (r) { return r.row === 1; })[0];
+    if (mock) {
+      var mk = Object.keys(mock.rates);
       add(body, el("tr", { className: "paper" }, el("td", {}, "MOCK (paper, Table 3)"), el("td", {}, "–"),
-        el("td", {}, "–"), el("td", {}, "–"), el("td", { className: "num" }, num(env.paper_mock[1], 2) + "%"),
-        k > 1 ? el("td", { className: "num" }, last === null ? "– (paper: @" + mk.join(", @") + ")" : num(last, 2) + "%") : null,
+        el("td", {}, "–"), el("td", {}, "–"), el("td", { className: "num" }, num(mock.rates["1"], 2) + "%"),
+        k > 1 ? el("td", { className: "num" }, k in mock.rates ? num(mock.rates[k], 2) + "%" : "– (paper: @" + mk.join(", @") + ")") : null,
         el("td", {}, "–"), el("td", {}, "–"), el("td", {}, "–")));
     }
     SITE.runs.forEach(function (run) {
@@ -91,10 +91,57 @@ function overview(app) {
         el("td", { className: "num" }, s.errors || 0)));
     });
     add(app, el("table", { className: "summary", "data-env": env.name }, el("thead", {}, head), body));
+    add(app, usageTable(env), paperRows(env));
   });
   add(app, el("h2", {}, "Success rate vs attempts"));
   add(app, el("img", { className: "plot", src: SITE.plot, alt: "success rate vs attempts" }));
   ICPRL_TIMING.overview_ms = performance.now();
+}
+
+function tokens(x) { return x === null || x === undefined ? "–" : Number(x).toLocaleString("en-US"); }
+function cost(x) { return x === null || x === undefined ? "–" : "$" + Number(x).toFixed(4); }
+function spent(u) { return !!u && !!(u.tokens_in || u.tokens_out || u.replayed); }
+
+function usageTable(env) {
+  // tokens and cost per run folder, from summary.json (absent for MOCK and the oracle, which report none)
+  var runs = SITE.runs.filter(function (run) { return run.summary[env.name] && spent(run.summary[env.name].usage); });
+  if (!runs.length) return null;
+  return el("table", { className: "usage", "data-env": env.name },
+    el("caption", {}, "Tokens and cost (", env.name, "): summed over the env's attempts"),
+    el("thead", {}, el("tr", {}, ["Agent", "Run folder", "Tokens in", "Cached in", "Tokens out", "Replayed responses",
+      "Cost (USD, estimate)"].map(function (h) { return el("th", {}, h); }))),
+    el("tbody", {}, runs.map(function (run) {
+      var u = run.summary[env.name].usage;
+      return el("tr", {}, el("td", {}, run.label), el("td", {}, run.name), el("td", { className: "num" }, tokens(u.tokens_in)),
+        el("td", { className: "num" }, tokens(u.cached)), el("td", { className: "num" }, tokens(u.tokens_out)),
+        el("td", { className: "num" }, tokens(u.replayed)), el("td", { className: "num" }, cost(u.cost)));
+    })));
+}
+
+function usageLine(u) {
+  if (!spent(u)) return null;
+  return el("div", { className: "usage-line note" }, "Usage: " + tokens(u.tokens_in) + " tokens in (" + tokens(u.cached) +
+    " cached), " + tokens(u.tokens_out) + " out, " + tokens(u.replayed) + " replayed responses" +
+    (u.cost === null || u.cost === undefined ? "" : ", cost " + cost(u.cost)));
+}
+
+function paperRows(env) {
+  // the paper's reported rows (Table 3) for this env, in the paper's own columns
+  if (!env.paper || !env.paper.length) return null;
+  var ks = Object.keys(env.paper[0].rates);
+  var group = null, body = el("tbody");
+  env.paper.forEach(function (r) {
+    if (r.group && r.group !== group) { group = r.group; add(body, el("tr", { className: "group" }, el("td", { colspan: 3 + ks.length }, r.group))); }
+    add(body, el("tr", { "data-row": r.row }, el("td", { className: "num" }, "#" + (r.row < 10 ? "0" : "") + r.row),
+      el("td", {}, r.policy), el("td", {}, r.world_model || "–"),
+      ks.map(function (k) { return el("td", { className: "num" }, num(r.rates[k], 2) + "%"); })));
+  });
+  return el("details", { className: "paper-rows", "data-env": env.name },
+    el("summary", {}, "The paper's " + env.paper.length + " reported rows for " + env.name + " (Table 3)"),
+    el("p", { className: "note" }, "Metric: " + SITE.paper_metric + ". Columns: " +
+      ks.map(function (k) { return ks.length === 1 ? "S.R." : "S.R. at attempt " + k; }).join(", ") + "."),
+    el("table", { className: "paper" }, el("thead", {}, el("tr", {}, ["#", "Policy", "World model"].concat(
+      ks.map(function (k) { return ks.length === 1 ? "S.R." : "Att. " + k; })).map(function (h) { return el("th", {}, h); }))), body));
 }
 
 // ---- task list ----------------------------------------------------------------------------------------------------
@@ -242,6 +289,34 @@ function animation(frames) {
   return el("div", { className: "replay" }, img, el("div", {}, button, el("br"), label));
 }
 
+function candidateTable(candidates) {
+  // one row per candidate, in search order (descending prior); every cell is text
+  return el("table", { className: "candidates" },
+    el("thead", {}, el("tr", {}, ["", "Action (canonical)", "Prior P(a)", "Visits N(a)", "Q(a)", "p_succ",
+      "World model's prediction"].map(function (h) { return el("th", {}, h); }))),
+    el("tbody", {}, candidates.map(function (c) {
+      return el("tr", { className: c.chosen ? "chosen" : null, "data-chosen": c.chosen ? "1" : "0" },
+        el("td", {}, c.chosen ? "★ chosen" : ""), el("td", {}, el("code", {}, c.action)),
+        el("td", { className: "num" }, num(c.prior, 3)), el("td", { className: "num" }, c.visits),
+        el("td", { className: "num" }, c.visits ? num(c.q, 3) : "–"),
+        el("td", { className: "num" }, c.p_succ === null ? "–" : num(c.p_succ, 3) + (c.failed ? " (failed reply)" : "")),
+        el("td", { className: "prediction" }, c.prediction === null ? el("span", { className: "note" }, "not asked") : c.prediction));
+    })));
+}
+
+function searchSummary(search) {
+  // the decision's summary on one line (its candidates go in their own table)
+  return el("div", { className: "search" }, "Search: ", el("span", { className: "search-summary" },
+    Object.keys(search).filter(function (k) { return k !== "per_candidate"; }).map(function (k) {
+      var v = search[k];
+      return k + " " + (typeof v === "number" && !Number.isInteger(v) ? num(v, 3) : String(v));
+    }).join(" · ")));
+}
+
+function searchView(search) {
+  return [searchSummary(search), search.per_candidate ? candidateTable(search.per_candidate) : null];
+}
+
 function stepView(step, replayStep, search, multi, index) {
   var facts = el("div", { className: "facts" });
   if (multi) add(facts, el("h3", {}, "Step " + (index + 1)));
@@ -258,7 +333,8 @@ function stepView(step, replayStep, search, multi, index) {
   add(facts, el("div", {}, (step.solved ? el("span", { className: "ok" }, "solved") : el("span", { className: "fail" }, "not solved")),
     " · progress " + num(step.progress, 3)));
   if (replayStep && replayStep.events.length) add(facts, el("div", {}, "Events (replayed): "), el("ul", {}, replayStep.events.map(function (ev) { return el("li", {}, ev); })));
-  if (search) { add(facts, el("div", {}, "Search:"), kvTable(search)); }
+  if (search) add(facts, searchSummary(search));
+  add(facts, usageLine(step.usage));
   var info = kvTable(step.info);
   if (info) add(facts, el("div", {}, "Step info:"), info);
   var box = el("div", { className: "step" });
@@ -271,7 +347,9 @@ function stepView(step, replayStep, search, multi, index) {
       replayStep.text ? el("pre", { className: "state-text" }, replayStep.text) : null));
   }
   add(box, facts);
-  return box;
+  if (!search || !search.per_candidate) return box;
+  return [box, el("div", { className: "note" }, "Candidates (search order; Q and p_succ from the world model's answers):"),
+    candidateTable(search.per_candidate)];
 }
 
 function attemptView(ep, attempt, replay, open) {
@@ -282,6 +360,7 @@ function attemptView(ep, attempt, replay, open) {
     attempt.solved ? el("span", { className: "ok" }, "solved") : el("span", { className: "fail" }, attempt.valid ? "failed" : "invalid"),
     " · progress " + num(attempt.progress, 3) + " · ", el("span", { className: "outcome" }, attempt.outcome),
     r && !r.matches ? el("span", { className: "badge warn" }, "replay differs from the record") : null));
+  add(details, usageLine(attempt.usage));
   if (r && r.frames.length) add(details, el("h3", {}, "Replay (regenerated in the simulator)"), animation(r.frames));
   var steps = attempt.steps || [{ action_text: attempt.action_text, valid: attempt.valid, error: attempt.error,
     solved: attempt.solved, progress: attempt.progress, info: {} }];
@@ -290,7 +369,7 @@ function attemptView(ep, attempt, replay, open) {
     var search = searches.length === steps.length ? searches[i] : (i === 0 && searches.length === 1 ? searches[0] : null);
     add(details, stepView(step, r ? r.steps[i] : null, search, !!attempt.steps, i));
   });
-  if (searches.length && searches.length !== steps.length && steps.length > 1) add(details, el("div", {}, "Search per decision:"), searches.map(function (s) { return kvTable(s); }));
+  if (searches.length && searches.length !== steps.length && steps.length > 1) add(details, el("div", {}, "Search per decision:"), searches.map(searchView));
   return details;
 }
 
