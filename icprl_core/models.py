@@ -145,6 +145,7 @@ class AttemptRecord(BaseModel):
     outcome: str = ""
     steps: list[StepRecord] | None = None
     search: list[dict[str, Any]] | None = None
+    """One record per searched decision: its summary and `per_candidate` (see `icprl_core.agent`)."""
     usage: Usage | None = None
     """The sum of its decisions' usage (None when the models report none)."""
 
