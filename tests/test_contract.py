@@ -142,6 +142,23 @@ def test_every_env_is_made_from_the_repository_root():
     assert len(json.loads(done.stdout.replace("'", '"'))) == 6
 
 
+@installed(*ENVS)
+def test_a_text_only_run_of_every_env_loads_no_drawing_library():
+    """MOCK reads no image: a worker playing it (plugins found, envs built, episodes played) never imports PIL."""
+    code = (
+        "import sys; from icprl_core.models import AgentConfig, EpisodeJob; from icprl_core.plugins import registry; "
+        "from icprl_core.runner import run_batch\n"
+        f"for env in {ENVS!r}:\n"
+        "    task = registry().make_environment(env).task_ids()[0]\n"
+        "    [record] = run_batch(AgentConfig(policy='mock'), [EpisodeJob(env=env, task_id=task, run=0, seed=1)])\n"
+        "    assert record.error is None and record.attempts, (env, record.error)\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('PIL', 'matplotlib')))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
 def test_no_absolute_machine_path_in_the_tree():
     """Data is found relative to the repository (`icprl_core.testing.reference_path`), never at one machine's path."""
     machine_paths = ["/".join(["", "work", "shared"]), "/".join(["", "work", "main"])]

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from icprl_core.paper import PAPER_MOCK as PAPER_TABLE3_MOCK
 from icprl_envs_phyre.iphyre.game import Game, GameParams
 from icprl_envs_phyre.iphyre.physics import SCREEN, SEGMENT_RADIUS, World, run_plan
 from icprl_envs_phyre.iphyre.solver import find_solutions, mock_success_rate
@@ -38,7 +39,7 @@ DEFAULT_FPS = 10
 MIN_SOLUTIONS, SOLUTIONS_KEPT = 3, 5
 SOLVER_TRIES = {10: 3000, 60: 1000}
 MOCK_SAMPLES, MOCK_BAND = 200, (0.0, 0.5)  # hard games in, the easiest out: the paper's MOCK is 23 % @1, 53 % @10
-PAPER_MOCK = (0.2333, 0.5333)  # DeepPHY's MOCK on I-PHYRE: S.R.@1, S.R.@10, the test split's target
+PAPER_MOCK = tuple(round(PAPER_TABLE3_MOCK["iphyre"][k] / 100, 4) for k in (1, 10))  # S.R.@1, @10: the target
 TEST_PER_GROUP, ATTEMPTS = 5, 10
 MAX_VARIANTS = 12  # variants tried per base before it is given up
 SHIFT_X, SHIFT_Y, GRAY_SHIFT = 60.0, 40.0, 15.0  # px: whole-scene move, and each gray block's sideways move
