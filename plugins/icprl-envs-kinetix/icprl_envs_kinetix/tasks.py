@@ -19,7 +19,7 @@ from importlib import metadata, resources
 from pathlib import Path
 from typing import TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from icprl_core.protocols import InvalidAction
 from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
@@ -51,13 +51,10 @@ class OwnTask(BaseModel):
     solution_steps: int = Field(ge=1, description="env step of the success event when the solution is replayed")
     random_success_rate: float = Field(ge=0.0, le=1.0, description="share of the generator's random rollouts won")
 
+    _play: tuple[str, ...] = PrivateAttr(default=())
+
     @model_validator(mode="after")
     def _solution_fits_the_level(self) -> OwnTask:
-        self.play()
-        return self
-
-    def play(self) -> tuple[str, ...]:
-        """The solution as canonical action texts, one per decision: the task's solving play."""
         codec = codec_for_level(self.level)
         texts = []
         for k, vector in enumerate(self.solution):
@@ -65,7 +62,13 @@ class OwnTask(BaseModel):
                 texts.append(codec.format(codec.from_vector(vector)))
             except InvalidAction as exc:
                 raise ValueError(f"solution decision {k + 1}: {exc}") from None
-        return tuple(texts)
+        self._play = tuple(texts)
+        return self
+
+    def play(self) -> tuple[str, ...]:
+        """The solution as canonical action texts, one per decision: the task's solving play (made when the task is
+        validated, which checks that it fits the level)."""
+        return self._play
 
 
 class OwnTaskFile(BaseModel):
