@@ -107,17 +107,28 @@ class PhysicsEnv(gymnasium.Env):
             raise ValueError(f"render_mode must be 'rgb_array' or None, not {render_mode!r}")
         self.render_mode = render_mode
         self.record_keyframes = record_keyframes
-        h, w = self.image_shape
-        image = spaces.Box(0, 255, (h, w, 3), np.uint8)
-        self.observation_space = spaces.Dict(
-            {"image": image, "annotated": image, "text": spaces.Text(MAX_TEXT, min_length=0, charset=TEXT_CHARSET)}
-        )
+        self._observation_space: spaces.Dict | None = None
         self.action_space = spaces.Text(MAX_TEXT, min_length=0, charset=TEXT_CHARSET)
         self.task_id: str | None = None
         self._actions: list[Any] = []
         self._steps = 0
         self._done = False
         self._observation: Observation | None = None
+
+    @property
+    def observation_space(self) -> spaces.Dict:
+        """gymnasium's observation space, made when first read: its image Box holds arrays of the image's size that
+        the runner (one env per episode of a batch) never reads."""
+        if self._observation_space is None:
+            h, w = self.image_shape
+            image = spaces.Box(0, 255, (h, w, 3), np.uint8)
+            text = spaces.Text(MAX_TEXT, min_length=0, charset=TEXT_CHARSET)
+            self._observation_space = spaces.Dict({"image": image, "annotated": image, "text": text})
+        return self._observation_space
+
+    @observation_space.setter
+    def observation_space(self, space: spaces.Dict) -> None:
+        self._observation_space = space
 
     # ---- what a subclass supplies -------------------------------------------------------------------------------
     def task_ids(self, split: str = "test") -> list[str]:

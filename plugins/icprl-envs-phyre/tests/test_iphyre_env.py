@@ -123,6 +123,14 @@ def test_solving_plays_are_those_recorded_at_the_envs_frame_rate():
     assert IPhyreEnv(task_file=str(FIXTURE), fps=30).solutions("pendulum") == []  # none recorded at 30 fps
 
 
+def test_envs_built_alike_share_one_task_index():
+    """A worker builds one env per episode of its batch: the task set is indexed once per process and frame rate."""
+    assert IPhyreEnv().tasks is IPhyreEnv(record_keyframes=False).tasks
+    at_60 = IPhyreEnv(fps=60).tasks
+    assert at_60 is not IPhyreEnv().tasks and at_60 is IPhyreEnv(fps=60).tasks
+    assert at_60.ids("test") == IPhyreEnv().tasks.ids("test")
+
+
 @pytest.mark.skipif(REFERENCE is None, reason="the whole reference file is not on this machine")
 def test_the_whole_reference_file_loads_in_group_order():
     env = IPhyreEnv(task_file=str(REFERENCE))

@@ -13,7 +13,7 @@ from icprl_envs_phyre.iphyre.codec import IPhyreCodec, IPhyrePlan
 from icprl_envs_phyre.iphyre.game import Game
 from icprl_envs_phyre.iphyre.physics import MAX_TIME, SCREEN, Pose, Rollout, initial_pose, run_plan
 from icprl_envs_phyre.iphyre.prompts import prompt_pieces
-from icprl_envs_phyre.iphyre.tasks import ENV_NAME, GameSet, load_iphyre_package, load_own, load_task_file, task_index
+from icprl_envs_phyre.iphyre.tasks import ENV_NAME, GameSet, load_iphyre_package, load_own, load_task_file
 
 DEFAULT_FPS = 10  # DeepPHY's IPHYRE(game, fps=10); 60 is the original's default
 MAX_FPS = 240
@@ -66,7 +66,7 @@ class IPhyreEnv(PhysicsEnv):
             raise ValueError(f"task_set must be one of {sorted(TASK_SETS)} (or give task_file), not {task_set!r}")
         self.fps = fps
         self.metadata = {**self.metadata, "render_fps": fps}
-        self.tasks = task_index(self.games, fps)
+        self.tasks = self.games.task_index(fps)
         self._set_game(self.games.games[0])
 
     def _set_game(self, game: Game) -> None:

@@ -1,6 +1,6 @@
 """Task sets: the project's own 40 games (package data), a game file in the reference schema, or the official games
 of the `iphyre` package when it is installed. Each set has named splits in a fixed order that interleaves the groups;
-`task_index` makes it the env's `TaskIndex`, with the recorded solving plans at the env's frame rate as plays.
+`GameSet.task_index` makes it the env's `TaskIndex`, with the recorded solving plans at the env's frame rate as plays.
 
 Game files are untrusted input: read with `icprl_core.tasks.read_json_file`, validated with pydantic, and any error is
 one `TaskFileError` line naming the file."""
@@ -50,6 +50,21 @@ class GameSet(BaseModel):
     def game(self, name: str) -> Game:
         return self._by_name[name]
 
+    @cached_property
+    def _indexes(self) -> dict[int, TaskIndex]:
+        return {}
+
+    def task_index(self, fps: int) -> TaskIndex:
+        """The env's task set at `fps`: the splits, and each game's recorded solving plans at `fps` as one-text
+        plays; made once per game set and frame rate, so that envs built alike share it."""
+        if fps not in self._indexes:
+            plays = {}
+            for game in self.games:
+                codec = IPhyreCodec(len(game.params.eliminable_blocks))
+                plays[game.name] = [(codec.format(IPhyreCodec.plan(p)),) for p in game.solutions.get(str(fps), ())]
+            self._indexes[fps] = TaskIndex(ENV_NAME, self.split_ids(), plays)
+        return self._indexes[fps]
+
     def split_ids(self) -> dict[str, list[str]]:
         """Every split's games in its fixed order (round-robin over the groups, so the first N cover them evenly):
         the file's splits (or `test` when it names none), then `all`."""
@@ -70,15 +85,6 @@ def interleave_groups(games: list[Game]) -> list[str]:
     for k in range(max(map(len, queues), default=0)):
         names.extend(q[k] for q in queues if k < len(q))
     return names
-
-
-def task_index(games: GameSet, fps: int) -> TaskIndex:
-    """The env's task set: the splits, and each game's recorded solving plans at `fps` as one-text plays."""
-    plays = {}
-    for game in games.games:
-        codec = IPhyreCodec(len(game.params.eliminable_blocks))
-        plays[game.name] = [(codec.format(IPhyreCodec.plan(p)),) for p in game.solutions.get(str(fps), ())]
-    return TaskIndex(ENV_NAME, games.split_ids(), plays)
 
 
 class _ReferencePlan(BaseModel):
