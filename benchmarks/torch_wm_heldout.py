@@ -1,12 +1,14 @@
-"""The torch world model on held-out curated examples: accuracy and AUROC, beside the baselines of the same examples.
+"""Torch world models on held-out curated examples: accuracy and AUROC per env, beside the baselines of the same
+examples measured in the same run.
 
-Workload: a curated `icprl-wm-v1` dataset the model was not trained on (for the shipped checkpoint: PHYRE's
-within-template test tasks, `icprl curate --env phyre --split within-test --cap 6 --workers 2 --out wm-heldout`, as
-plugins/icprl-models-torch/README.md builds it). Baselines, from the same examples: accuracy of always answering the
-majority label (what a constant predictor scores; 0.5 only when the labels are balanced) and AUROC 0.5 (any
-constant or random score).
+Workload: curated `icprl-wm-v1` datasets of tasks the models were not trained on, one or several (`--data` repeated;
+for the shipped `all` checkpoint, each env's test split as its model card's curate lines build them; for the
+paper-setup `phyre-iphyre` one, PHYRE's within-template test tasks, `icprl curate --env phyre --split within-test
+--cap 6 --out wm-heldout`). Baselines, from the same examples: accuracy of always answering the majority label (what a
+constant predictor scores; 0.5 only when the labels are balanced) and the AUROC of a constant score (0.5, ties
+counted half). Several `--model`s (shipped names or folders) are measured on the same examples, side by side.
 
-    python benchmarks/torch_wm_heldout.py --data wm-heldout [--model CHECKPOINT_DIR]
+    python benchmarks/torch_wm_heldout.py --data wm-test/phyre [--data wm-test/iphyre ...] [--model all --model phyre-iphyre]
 """
 
 from __future__ import annotations
@@ -16,33 +18,39 @@ from pathlib import Path
 
 import torch
 
-from icprl_core.curate import load_examples
 from icprl_models_torch import checkpoint
-from icprl_models_torch.train import Tensors, evaluate
+from icprl_models_torch.train import Tensors, evaluate, load_datasets
+
+
+def _auc(value: float | None) -> str:
+    return f"{value:.3f}" if value is not None else "  n/a"
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, required=True, help="a curated dataset held out from training")
-    parser.add_argument("--model", type=Path, default=None, help="checkpoint folder (default: the shipped one)")
+    parser.add_argument("--data", type=Path, action="append", required=True,
+                        help="a curated dataset held out from training (repeatable)")
+    parser.add_argument("--model", action="append", default=None,
+                        help="a shipped checkpoint's name or a checkpoint folder (repeatable; default: the default one)")
     args = parser.parse_args()
-    if not (args.data / "manifest.json").exists():
-        parser.error(f"{args.data} is not a curated dataset (no manifest.json): make it with icprl curate")
+    try:
+        datasets = load_datasets(args.data)
+        models = [(name, *checkpoint.load(checkpoint.resolve(name))) for name in (args.model or [None])]
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
     torch.set_num_threads(1)
-    folder = args.model or checkpoint.shipped()
-    net, _ = checkpoint.load(folder)
-    examples = load_examples(args.data)
-    figures = evaluate(net, Tensors(args.data, examples, net.config))
-    positives = sum(1 for e in examples if e.label)
-    majority = max(positives, len(examples) - positives) / len(examples)
-    auroc = f"{figures['auroc']:.3f}" if figures["auroc"] is not None else "n/a"
-    print(f"{folder.name} on {args.data}: {figures['examples']} examples, {positives} solving "
-          f"({100 * positives / len(examples):.1f}%)")
-    print(f"  model:    accuracy {figures['accuracy']:.3f}, AUROC {auroc}")
-    print(f"  baseline: accuracy {majority:.3f} (always the majority label), AUROC 0.500 (a constant score)")
-    for env, row in figures["by_env"].items():
-        env_auroc = f"{row['auroc']:.3f}" if row["auroc"] is not None else "n/a"
-        print(f"  {env}: {row['examples']} examples, accuracy {row['accuracy']:.3f}, AUROC {env_auroc}")
+    figures = [evaluate(net, Tensors(datasets, net.config)) for _, net, _ in models]
+    names = [name or checkpoint.DEFAULT for name, _, _ in models]
+    base = figures[0]
+    print(f"held out: {', '.join(map(str, args.data))}: {base['examples']} examples, {base['positives']} solving")
+    header = "".join(f" | {n + ' AUROC':>18} {'acc':>5}" for n in names)
+    print(f"  {'env':<11} {'examples':>8} {'solving':>7}{header} | const AUROC | majority acc")
+    rows = [(env, [f["by_env"][env] for f in figures]) for env in base["by_env"]] + [("all", figures)]
+    for env, per_model in rows:
+        first = per_model[0]
+        cells = "".join(f" | {_auc(f['auroc']):>18} {f['accuracy']:.3f}" for f in per_model)
+        print(f"  {env:<11} {first['examples']:>8} {first['positives']:>7}{cells} | "
+              f"{_auc(first['constant_auroc']):>11} | {first['majority_accuracy']:.3f}")
 
 
 if __name__ == "__main__":

@@ -1,4 +1,8 @@
-"""Checkpoints: `config.json` (the network's config and where the weights came from) beside `model.safetensors`."""
+"""Checkpoints: `config.json` (the network's config and where the weights came from) beside `model.safetensors`.
+
+Shipped checkpoints live in `checkpoints/<name>/` of this package: `phyre-iphyre` (the paper's setup, the default)
+and `all` (trained on the train splits of all six envs). `model=NAME` picks one by name, any other value is a folder.
+"""
 
 from __future__ import annotations
 
@@ -21,6 +25,23 @@ def shipped(name: str = DEFAULT) -> Path:
     return Path(str(resources.files("icprl_models_torch").joinpath("checkpoints", name)))
 
 
+def shipped_names() -> list[str]:
+    """The names of the checkpoints shipped inside this package."""
+    root = Path(str(resources.files("icprl_models_torch").joinpath("checkpoints")))
+    return sorted(p.name for p in root.iterdir() if (p / WEIGHTS).exists())
+
+
+def resolve(model: str | Path | None) -> Path:
+    """The folder of `model`: the default when None, a shipped checkpoint by its name (a bare name, no path
+    separator: `./all` is the folder `all`), else the path itself."""
+    if model is None:
+        return shipped()
+    text = str(model)
+    if "/" not in text and "\\" not in text and text in shipped_names():
+        return shipped(text)
+    return Path(model)
+
+
 def save(net: WorldModelNet, folder: Path, meta: dict[str, Any]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(folder / WEIGHTS))
@@ -30,7 +51,8 @@ def save(net: WorldModelNet, folder: Path, meta: dict[str, Any]) -> None:
 def load(folder: Path) -> tuple[WorldModelNet, dict[str, Any]]:
     folder = Path(folder)
     if not (folder / WEIGHTS).exists() or not (folder / CONFIG).exists():
-        raise FileNotFoundError(f"{folder}: not a torch world-model checkpoint (needs {CONFIG} and {WEIGHTS})")
+        raise FileNotFoundError(f"{folder}: not a torch world-model checkpoint (needs {CONFIG} and {WEIGHTS}; "
+                                f"shipped by name: {', '.join(shipped_names())})")
     meta = json.loads((folder / CONFIG).read_text())
     net = WorldModelNet(ModelConfig.model_validate(meta.get("model", {})))
     net.load_state_dict(load_file(str(folder / WEIGHTS)))

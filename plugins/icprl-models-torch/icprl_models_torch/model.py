@@ -1,5 +1,8 @@
 """The network: a CoordConv image encoder, a byte-level action-text encoder, action-to-image attention, and a head
-over p_succ bins.
+over p_succ bins. With `state_length > 0` it also reads the observation's short text state (the env's own
+sentences: which pins hold the candy, the bird on the slingshot, the balls' positions) through a second byte encoder
+whose features join the action's; 0 (the default, and the paper-setup checkpoint) reads the image and action only.
+`action_decimals` rounds the numbers of an env's action text before the network reads them (world_model.query_text).
 
 The head mirrors how the paper's VLM world model reports p_succ: as a value it writes ("0.7"), sampled from a
 distribution over such values. Here that distribution is explicit: logits over the bins 0.0, 0.1, ..., 1.0.
@@ -12,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
 from torch import nn
 from torch.nn import functional as F
 
@@ -26,6 +29,8 @@ class ModelConfig(BaseModel):
     text_dim: int = 96
     hidden: int = 192
     dropout: float = 0.1
+    state_length: int = 0
+    action_decimals: dict[str, int] = Field(default_factory=dict)
 
 
 def encode_text(texts: list[str], length: int) -> torch.Tensor:
@@ -71,6 +76,10 @@ class WorldModelNet(nn.Module):
         self.byte_embedding = nn.Embedding(257, 32, padding_idx=0)
         self.position_embedding = nn.Parameter(torch.zeros(config.text_length, 32))
         self.text_conv = nn.Conv1d(32, config.text_dim, 5, padding=2)
+        if config.state_length:
+            self.state_position = nn.Parameter(torch.zeros(config.state_length, 32))
+            self.state_conv = nn.Conv1d(32, config.text_dim, 5, padding=2)
+            self.state_mix = nn.Linear(2 * config.text_dim, config.text_dim)
         self.query = nn.Linear(config.text_dim, c + 2)
         self.film = nn.Linear(config.text_dim, 2 * (c + 2))
         self.mix = nn.Conv2d(c + 2, c, 1)
@@ -87,13 +96,21 @@ class WorldModelNet(nn.Module):
             x = conv(_coords(x)).relu()
         return _coords(x)
 
-    def score(self, features: torch.Tensor, texts: torch.Tensor) -> torch.Tensor:
-        """Bin logits (N, 11) for image features and action-text tokens. The text reaches the image twice: it
-        modulates every location (FiLM, then a max over locations: "is there something where the action acts?")
-        and it attends over locations."""
-        tokens = self.byte_embedding(texts) + self.position_embedding[: texts.shape[1]]
+    def _read(self, texts: torch.Tensor, position: torch.Tensor, conv: nn.Conv1d) -> torch.Tensor:
+        tokens = self.byte_embedding(texts) + position[: texts.shape[1]]
         mask = (texts > 0).unsqueeze(1)
-        text = self.text_conv(tokens.transpose(1, 2)).relu().masked_fill(~mask, 0.0).amax(dim=2)
+        return conv(tokens.transpose(1, 2)).relu().masked_fill(~mask, 0.0).amax(dim=2)
+
+    def score(self, features: torch.Tensor, texts: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        """Bin logits (N, 11) for image features, action-text tokens and (with `state_length`) state-text tokens.
+        The text reaches the image twice: it modulates every location (FiLM, then a max over locations: "is there
+        something where the action acts?") and it attends over locations."""
+        text = self._read(texts, self.position_embedding, self.text_conv)
+        if self.config.state_length:
+            if states is None:
+                raise ValueError("this world model reads the observation's text state: pass its tokens")
+            state = self._read(states, self.state_position, self.state_conv)
+            text = self.state_mix(torch.cat([text, state], dim=1)).relu()
         flat = features.flatten(2)  # (N, C+2, HW)
         attention = torch.einsum("nc,nch->nh", self.query(text), flat) / flat.shape[1] ** 0.5
         attended = torch.einsum("nh,nch->nc", attention.softmax(dim=1), flat)
@@ -102,8 +119,8 @@ class WorldModelNet(nn.Module):
         present = self.mix(modulated).relu().flatten(2).amax(dim=2)
         return self.head(torch.cat([text, attended, flat.mean(dim=2), present], dim=1))
 
-    def forward(self, images: torch.Tensor, texts: torch.Tensor) -> torch.Tensor:
-        return self.score(self.encode_image(images), texts)
+    def forward(self, images: torch.Tensor, texts: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        return self.score(self.encode_image(images), texts, states)
 
 
 def expected_p(logits: torch.Tensor) -> torch.Tensor:

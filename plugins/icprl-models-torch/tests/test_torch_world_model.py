@@ -27,9 +27,9 @@ def dot_image(cell: int) -> np.ndarray:
     return img
 
 
-def write_dataset(folder: Path, tasks: int, seed: int) -> Path:
+def write_dataset(folder: Path, tasks: int, seed: int, env: str = "dots") -> Path:
     """An icprl-wm-v1 dataset where an action solves when it names a cell of the dot's row (what succeeds depends on
-    both the scene and the action)."""
+    both the scene and the action); task ids are the seed and the task's number, so datasets of two seeds share none."""
     rng = np.random.default_rng(seed)
     (folder / "images").mkdir(parents=True)
     (folder / "manifest.json").write_text(json.dumps({"format": "icprl-wm-v1"}))
@@ -42,7 +42,7 @@ def write_dataset(folder: Path, tasks: int, seed: int) -> Path:
         wrong = [c for c in range(GRID * GRID) if c // GRID != row]
         for i, action in enumerate([int(rng.choice(right)), int(rng.choice(wrong))]):
             lines.append(json.dumps({
-                "id": f"dots/{t}/{i}", "env": "dots", "task_id": str(t), "action_text": f"Cell: {action + 1}",
+                "id": f"{env}/{seed}-{t}/{i}", "env": env, "task_id": f"{seed}-{t}", "action_text": f"Cell: {action + 1}",
                 "label": int(action // GRID == row), "progress": 0.0, "events": [], "annotation": "", "observation_text": "",
                 "initial": f"images/{t}.png", "annotated": f"images/{t}.png", "frames": [],
             }))
@@ -125,4 +125,101 @@ def test_the_shipped_checkpoint_loads_and_answers():
     assert wm.meta["figures"]["heldout"]["auroc"] >= 0.75  # what the model card claims, as trained
     image = np.full((256, 256, 3), 255, np.uint8)
     p = wm.predict([query(image, "Cell: 27, Radius: 3")])[0].p_succ
+    assert 0.0 <= p <= 1.0
+
+
+SMALL = {"epochs": 2, "batch_size": 16, "seed": 0, "threads": 1, "image_size": 32, "channels": 8, "text_dim": 16,
+         "hidden": 16}
+
+
+def test_several_datasets_train_one_model_and_its_card_rebuilds_them(tmp_path):
+    first, second = write_dataset(tmp_path / "a", 6, 0, env="dots"), write_dataset(tmp_path / "b", 4, 1, env="pips")
+    heldout = write_dataset(tmp_path / "h", 3, 2, env="pips")
+    figures = train_world_model(first, tmp_path / "model", more_data=f"{second}", heldout_data=str(heldout), **SMALL)
+    assert figures["train_examples"] == 20 and figures["train_by_env"] == {"dots": 12, "pips": 8}
+    pips = figures["heldout"]["by_env"]["pips"]
+    assert pips["examples"] == 6 and pips["majority_accuracy"] == 0.5 and pips["constant_auroc"] == 0.5
+    card = (tmp_path / "model" / "model_card.md").read_text()
+    assert f"--data {first} --out {tmp_path / 'model'} --option more_data={second} --option heldout_data={heldout}" in card
+    assert card.count("icprl curate") == 3 and "| pips | 6 | 3 |" in card
+
+
+def test_a_list_of_datasets_is_accepted_as_the_cli_comma_text_is(tmp_path):
+    first, second, third = (write_dataset(tmp_path / n, 3, s) for s, n in enumerate("abc"))
+    figures = train_world_model(first, tmp_path / "model", more_data=[str(second), str(third)], **SMALL)
+    assert figures["train_examples"] + figures["heldout"]["examples"] == 18
+
+
+def test_a_missing_dataset_is_one_line_on_the_command_line(tmp_path):
+    from click.testing import CliRunner
+
+    from icprl_core.cli import cli
+
+    data = write_dataset(tmp_path / "a", 3, 0)
+    result = CliRunner().invoke(cli, ["train-wm", "--data", str(data), "--out", str(tmp_path / "m"),
+                                      "--option", f"more_data={tmp_path / 'nope'}"])
+    assert result.exit_code == 1
+    assert result.output.strip() == (f"Error: {tmp_path / 'nope'}: not a curated dataset (no manifest.json; "
+                                      "make it with icprl curate)")
+    assert not (tmp_path / "m").exists()
+
+
+def test_a_task_given_twice_or_held_out_and_trained_on_is_refused(tmp_path):
+    data = write_dataset(tmp_path / "a", 3, 0)
+    copy = write_dataset(tmp_path / "b", 3, 0)  # the same seed: the same task ids
+    with pytest.raises(ValueError, match=r"task dots 0-0 is in both .*a and .*b: give each task once"):
+        train_world_model(data, tmp_path / "m", more_data=str(copy), **SMALL)
+    with pytest.raises(ValueError, match=r"3 held-out tasks are in the training data too \(first: dots 0-0\)"):
+        train_world_model(data, tmp_path / "m", heldout_data=str(copy), **SMALL)
+
+
+def test_the_all_env_checkpoint_loads_by_name_and_its_card_gives_every_env():
+    assert checkpoint.shipped_names() == ["all", "phyre-iphyre"]
+    wm = TorchWorldModel(model="all")
+    assert wm.path == checkpoint.shipped("all")
+    assert TorchWorldModel().path == checkpoint.shipped("phyre-iphyre")  # the default is unchanged
+    envs = ["angrybirds", "cutrope", "iphyre", "kinetix", "phyre", "pooltool"]
+    figures = wm.meta["figures"]
+    assert sorted(figures["train_by_env"]) == envs and sorted(figures["heldout"]["by_env"]) == envs
+    card = (wm.path / "model_card.md").read_text()
+    for env in envs:
+        auc = figures["heldout"]["by_env"][env]["auroc"]
+        assert f"| {env} | " in card and f"{auc:.3f}" in card
+    rebuild = [line for line in card.splitlines() if line.startswith("icprl ")]
+    order = ["phyre", "iphyre", "pooltool", "kinetix", "angrybirds", "cutrope"]
+    assert [line.split()[3] for line in rebuild[:12]] == order * 2  # icprl curate --env E --split S ...
+    assert [line.split()[5] for line in rebuild[:12]] == ["train"] * 6 + ["test"] * 6
+    assert rebuild[12].startswith("icprl train-wm --backend torch") and len(rebuild) == 13
+    assert sum(f.stat().st_size for f in wm.path.iterdir()) < 5_000_000
+    image = np.full((256, 256, 3), 255, np.uint8)
+    p = wm.predict([query(image, "[cut_pin(id=1)]")])[0].p_succ
+    assert 0.0 <= p <= 1.0
+
+
+def test_an_unknown_checkpoint_name_says_which_names_are_shipped(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r"nope: not a torch world-model checkpoint .*shipped by name: all, "
+                                                r"phyre-iphyre"):
+        TorchWorldModel(model="nope")
+    checkpoint.save(WorldModelNet(ModelConfig(channels=8)), tmp_path / "all", {})
+    assert TorchWorldModel(model=str(tmp_path / "all")).path == tmp_path / "all"  # a path is a path
+
+
+def test_action_decimals_round_only_the_named_envs_numbers():
+    from icprl_models_torch.world_model import query_text
+
+    plan = '[{"time": 0.15, "index": 1}, {"time": 12.35, "index": 0}, {"time": 3.4, "index": 2}]'
+    assert query_text("iphyre", plan, {"iphyre": 1}) == ('iphyre: [{"time": 0.1, "index": 1}, {"time": 12.3, '
+                                                         '"index": 0}, {"time": 3.4, "index": 2}]')
+    assert query_text("angrybirds", "[shoot(angle=10, power=0.85)]", {"iphyre": 1}).endswith("power=0.85)]")
+    assert query_text("iphyre", plan) == f"iphyre: {plan}"
+
+
+def test_a_model_reading_the_state_text_trains_answers_and_records_its_options(tmp_path):
+    data = write_dataset(tmp_path / "a", 6, 0)
+    options = {**SMALL, "state_length": 32, "action_decimals": {"dots": 0}, "env_balance": 0.5}
+    train_world_model(data, tmp_path / "model", **options)
+    wm = TorchWorldModel(model=str(tmp_path / "model"))
+    assert wm.net.config.state_length == 32 and wm.net.config.action_decimals == {"dots": 0}
+    assert """--option 'action_decimals={"dots": 0}'""" in (tmp_path / "model" / "model_card.md").read_text()
+    p = wm.predict([query(dot_image(0), "Cell: 1")])[0].p_succ
     assert 0.0 <= p <= 1.0
