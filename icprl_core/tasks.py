@@ -16,14 +16,15 @@ from __future__ import annotations
 
 import gzip
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 MAX_TASK_FILE_BYTES = 256 * 1024 * 1024
 
 Play = tuple[str, ...]
+Value = TypeVar("Value")
 
 
 class UnknownSplit(KeyError):
@@ -97,6 +98,32 @@ class TaskIndex:
 
     def __contains__(self, task_id: object) -> bool:
         return task_id in self._members
+
+
+class Lazily(Mapping[str, Value]):
+    """A mapping over known keys whose values are made when first asked for, then kept: a packaged task set is read
+    once per process as an index, and only the tasks a run plays are validated (and their plays worked out)."""
+
+    def __init__(self, keys: Iterable[str], make: Callable[[str], Value]) -> None:
+        self._keys = dict.fromkeys(keys)
+        self._make = make
+        self._made: dict[str, Value] = {}
+
+    def __getitem__(self, key: str) -> Value:
+        if key not in self._made:
+            if key not in self._keys:
+                raise KeyError(key)
+            self._made[key] = self._make(key)
+        return self._made[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._keys
 
 
 def read_json_file(path: str | Path, what: str = "task file") -> Any:

@@ -13,7 +13,7 @@ from venvs import PluginVenv
 
 from icprl_core.models import DecisionRequest
 from icprl_core.prompting import PromptError, vla_prompt
-from icprl_core.tasks import TaskFileError, TaskIndex, UnknownSplit, UnknownTask, read_json_file
+from icprl_core.tasks import Lazily, TaskFileError, TaskIndex, UnknownSplit, UnknownTask, read_json_file
 from icprl_core.testing import ConformanceError, check_env_plugin
 
 REPO = Path(__file__).resolve().parents[1]
@@ -67,6 +67,17 @@ def test_a_prompt_with_an_unfilled_placeholder_is_refused_naming_env_task_and_pl
                               attempt=1, seed=0, codec=env.codec)
     with pytest.raises(PromptError, match=r"^toss task 'toss-01': its prompt still holds \$max_index \(in action_format\)"):
         vla_prompt(request)
+
+
+def test_lazily_makes_each_value_once_and_only_for_its_keys():
+    made = []
+    plays = Lazily(["a", "b"], lambda key: made.append(key) or [(key * 2,)])
+    assert list(plays) == ["a", "b"] and len(plays) == 2 and made == []
+    index = TaskIndex("toy", {"test": ["a", "b"]}, plays)
+    assert index.solutions("a") == [("aa",)] == index.solutions("a") and made == ["a"]
+    assert "c" not in plays and plays.get("c") is None and made == ["a"]
+    with pytest.raises(KeyError):
+        plays["c"]
 
 
 def test_task_index_errors_are_one_line_naming_what_exists():

@@ -8,12 +8,15 @@ or from a folder holding `s/`, `m/`, `l/` level files. Task ids are `<size>/<nam
 levels, `s/thrust_hop_003` for the project's own. Each split has a fixed order that interleaves sizes, and inside a
 size templates, round-robin, so the first N tasks cover them evenly.
 
-Files are untrusted: read through `read_json_file`, validated with pydantic, any error one line naming the file.
+Files are untrusted: read through `read_json_file`, validated with pydantic, any error one line naming the file. The
+packaged set is read once per process as an index (ids, templates, splits) and each level validated when first played,
+as PHYRE's is; a user's file is validated whole when read.
 """
 
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Mapping
 from functools import cache
 from importlib import metadata, resources
 from pathlib import Path
@@ -22,7 +25,7 @@ from typing import TypeVar
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, model_validator
 
 from icprl_core.protocols import InvalidAction
-from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+from icprl_core.tasks import Lazily, TaskFileError, TaskIndex, read_json_file
 
 from icprl_envs_kinetix.codec import codec_for_level
 from icprl_envs_kinetix.level import Level
@@ -131,21 +134,49 @@ class OfficialLevels:
 
 
 class OwnLevels:
-    """The project's generated level set (package data, read once per process), or a user's file in its format."""
+    """The project's generated level set (package data: read once per process as an index, each level validated when
+    first played), or a user's file in its format (validated whole when read)."""
 
     def __init__(self, task_file: str | Path | None = None) -> None:
-        self.file = _packaged() if task_file is None else read_model(OwnTaskFile, task_file)
-        self.tasks = {t.task_id: t for t in self.file.tasks}
-        template_of = {t.task_id: t.template for t in self.file.tasks}
-        split_ids = {
-            split: interleave([t.task_id for t in self.file.tasks if t.split == split], template_of)
-            for split in dict.fromkeys(t.split for t in self.file.tasks)
-        }
-        self.index = TaskIndex(ENV_NAME, split_ids, {t.task_id: [t.play()] for t in self.file.tasks})
+        self.task_file = task_file
+        if task_file is None:
+            self.index, self.tasks = _packaged()
+        else:
+            tasks = read_model(OwnTaskFile, task_file).tasks
+            plays = {t.task_id: [t.play()] for t in tasks}
+            self.index = _index([(t.task_id, t.template, t.split) for t in tasks], plays)
+            self.tasks = {t.task_id: t for t in tasks}
+
+    @property
+    def file(self) -> OwnTaskFile:
+        """The whole file, every task validated (for checks of the whole set)."""
+        if self.task_file is None:
+            return _packaged_file()
+        return read_model(OwnTaskFile, self.task_file)
 
     def level(self, task_id: str) -> Level:
         self.index.check(task_id)
         return self.tasks[task_id].level
+
+
+class _Entry(BaseModel):
+    """What the index reads of a packaged task up front; the rest is validated as an `OwnTask` when it is played."""
+
+    model_config = ConfigDict(frozen=True)
+
+    task_id: str = Field(pattern=r"^[sml]/[^/]+$")
+    template: str
+    split: str
+
+
+def _index(entries: list[tuple[str, str, str]], plays: Mapping[str, list[tuple[str, ...]]]) -> TaskIndex:
+    """The splits (in their fixed order) of (task id, template, split) entries, with the tasks' solving plays."""
+    template_of = {task_id: template for task_id, template, _ in entries}
+    split_ids = {
+        split: interleave([task_id for task_id, _, s in entries if s == split], template_of)
+        for split in dict.fromkeys(split for _, _, split in entries)
+    }
+    return TaskIndex(ENV_NAME, split_ids, plays)
 
 
 def read_model(model: type[Model], path: str | Path, what: str = "task file") -> Model:
@@ -154,13 +185,48 @@ def read_model(model: type[Model], path: str | Path, what: str = "task file") ->
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        message = " ".join(first["msg"].split())
-        raise TaskFileError(f"{what} {path}: {where + ': ' if where else ''}{message}") from None
+        raise TaskFileError(f"{what} {path}: {_one_line(exc)}") from None
+
+
+def _one_line(exc: Exception) -> str:
+    """A validation error's first problem, where it is and what is wrong, on one line."""
+    if not isinstance(exc, ValidationError):
+        return str(exc)
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"])
+    return f"{where + ': ' if where else ''}{' '.join(first['msg'].split())}"
+
+
+def _packaged_path():
+    return resources.as_file(resources.files(__package__).joinpath("data", OWN_DATA))
 
 
 @cache
-def _packaged() -> OwnTaskFile:
-    with resources.as_file(resources.files(__package__).joinpath("data", OWN_DATA)) as path:
+def _packaged() -> tuple[TaskIndex, Lazily[OwnTask]]:
+    """The packaged set's index and its tasks, each validated when first asked for (once per process)."""
+    what = "packaged task file"
+    with _packaged_path() as path:
+        data = read_json_file(path, what)
+    try:
+        entries = [_Entry.model_validate(item) for item in data["tasks"]]
+    except (KeyError, TypeError, ValidationError) as exc:
+        raise TaskFileError(f"{what} {path}: not a task file of this format ({_one_line(exc)})") from None
+    items = {entry.task_id: item for entry, item in zip(entries, data["tasks"])}
+    if len(items) != len(entries):
+        raise TaskFileError(f"{what} {path}: task ids given more than once")
+
+    def task(task_id: str) -> OwnTask:
+        try:
+            return OwnTask.model_validate(items[task_id])
+        except ValidationError as exc:
+            raise TaskFileError(f"{what} {path}: task {task_id}: {_one_line(exc)}") from None
+
+    tasks = Lazily(items, task)
+    plays = Lazily(items, lambda task_id: [tasks[task_id].play()])
+    return _index([(e.task_id, e.template, e.split) for e in entries], plays), tasks
+
+
+@cache
+def _packaged_file() -> OwnTaskFile:
+    with _packaged_path() as path:
         return read_model(OwnTaskFile, path, "packaged task file")

@@ -1,9 +1,11 @@
 """The benchmark's env contract: the conformance kit, the task sets' splits and solving plays, the errors a user sees,
 and the prompt a policy receives for a level."""
 
+import contextlib
 import gzip
 import hashlib
 import json
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +14,7 @@ from icprl_core.prompting import vla_prompt
 from icprl_core.tasks import TaskFileError, UnknownSplit, UnknownTask
 from icprl_core.testing import check_env_plugin
 from icprl_envs_kinetix.env import KinetixEnv
+from icprl_envs_kinetix import tasks as tasks_module
 from icprl_envs_kinetix.tasks import OwnLevels
 
 # published figures depend on these orders: the same seeds must give the same records
@@ -152,3 +155,22 @@ def test_a_bad_level_file_is_one_line_naming_it(tmp_path, blue_drop):
     env.reset(options={"task_id": "s/drop"})
     with pytest.raises(TaskFileError, match=f"level file {tmp_path / 'm' / 'broken.json'}: env_state.polygon.0"):
         env.reset(options={"task_id": "m/broken"})
+
+
+def test_the_packaged_set_is_indexed_up_front_and_each_level_validated_when_first_played(tmp_path, monkeypatch):
+    data = own_file_data(4)
+    good, bad = data["tasks"][0]["task_id"], data["tasks"][1]["task_id"]
+    data["tasks"][1]["level"]["env_state"]["polygon"] = "not a list of shapes"
+    path = Path(write(tmp_path / "p.json", data))
+    monkeypatch.setattr(tasks_module, "_packaged_path", lambda: contextlib.nullcontext(path))
+    index, lazy = tasks_module._packaged.__wrapped__()  # the packaged reader on this file, past its per-process cache
+    assert bad in index and len(lazy) == 4
+    assert index.solutions(good) == [tuple(map(json.dumps, data["tasks"][0]["solution"]))]
+    with pytest.raises(TaskFileError) as raised:
+        lazy[bad]
+    message = str(raised.value)
+    assert message.startswith(f"packaged task file {path}: task {bad}: level.env_state.polygon") and "\n" not in message
+    data["tasks"][2]["task_id"] = good
+    write(tmp_path / "p.json", data)
+    with pytest.raises(TaskFileError, match="task ids given more than once"):
+        tasks_module._packaged.__wrapped__()

@@ -85,7 +85,7 @@ def test_a_packaged_task_is_validated_when_first_used(monkeypatch):
 
 
 def test_a_packaged_task_that_fails_validation_says_so_in_one_line():
-    lazy = tasks_module._LazyTasks({"00000:000": (7, {"task_id": "00000:000"})}, "packaged task set")
+    lazy = tasks_module.lazy_tasks({"00000:000": (7, {"task_id": "00000:000"})}, "packaged task set")
     assert "00000:000" in lazy and len(lazy) == 1
     with pytest.raises(TaskFileError, match=r"^packaged task set: task 7 \('00000:000'\): template: Field required"):
         lazy["00000:000"]

@@ -18,7 +18,7 @@ one line.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import ValidationError
 
-from icprl_core.tasks import Play, TaskFileError, TaskIndex, UnknownSplit, read_json_file
+from icprl_core.tasks import Lazily, Play, TaskFileError, TaskIndex, UnknownSplit, read_json_file
 
 from icprl_envs_phyre.phyre.codec import BallAction, CellAction, PhyreCodec
 from icprl_envs_phyre.phyre.scene import Task
@@ -54,7 +54,7 @@ def task_set(task_file: str | Path | None = None, fold: int = 0) -> tuple[TaskIn
 def _task_set(path: Path | None, version: int | None, fold: int) -> tuple[TaskIndex, Mapping[str, Task]]:
     table = packaged_table() if path is None else _file_table(path, version)
     splits = {split: split_ids(table.templates, split, fold) for split in SPLITS}
-    return TaskIndex(ENV, splits, _Plays(table)), table.tasks
+    return TaskIndex(ENV, splits, solving_plays(table)), table.tasks
 
 
 @dataclass(frozen=True)
@@ -77,32 +77,18 @@ class TaskTable:
         )
 
 
-class _LazyTasks(Mapping[str, Task]):
-    """Tasks by id from their raw JSON items, each validated when first asked for and then kept."""
+def lazy_tasks(items: Mapping[str, tuple[int, dict]], what: str) -> Lazily[Task]:
+    """Tasks by id from their raw JSON items (task id -> (position in the file, item)), each validated when first
+    asked for and then kept."""
 
-    def __init__(self, items: Mapping[str, tuple[int, dict]], what: str) -> None:
-        self._items, self._what = items, what  # task id -> (position in the file, raw item)
-        self._tasks: dict[str, Task] = {}
+    def task(task_id: str) -> Task:
+        position, item = items[task_id]
+        try:
+            return parse_task(position, item)
+        except ValueError as exc:
+            raise TaskFileError(f"{what}: {exc}") from None
 
-    def __getitem__(self, task_id: str) -> Task:
-        task = self._tasks.get(task_id)
-        if task is None:
-            position, item = self._items[task_id]
-            try:
-                task = parse_task(position, item)
-            except ValueError as exc:
-                raise TaskFileError(f"{self._what}: {exc}") from None
-            self._tasks[task_id] = task
-        return task
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._items)
-
-    def __len__(self) -> int:
-        return len(self._items)
-
-    def __contains__(self, task_id: object) -> bool:
-        return task_id in self._items
+    return Lazily(items, task)
 
 
 @lru_cache(maxsize=1)
@@ -119,7 +105,7 @@ def packaged_table() -> TaskTable:
         templates[task_id] = item["template"]
         actions[task_id] = [(cell, radius) for cell, radius in item.get("solving_actions", ())]
         items[task_id] = (position, item)
-    return TaskTable(templates, actions, _LazyTasks(items, what))
+    return TaskTable(templates, actions, lazy_tasks(items, what))
 
 
 def packaged_tasks() -> tuple[Task, ...]:
@@ -234,35 +220,18 @@ def _round_robin(groups: list[list[str]]) -> list[str]:
     return out
 
 
-class _Plays(Mapping[str, list[Play]]):
+def solving_plays(table: TaskTable) -> Lazily[list[Play]]:
     """The solving plays of each task, worked out when first asked for: the recorded cell actions as texts, or
     else the reference solutions our engine also solves (a simulation each)."""
+    codec = PhyreCodec()
 
-    _codec = PhyreCodec()
-
-    def __init__(self, table: TaskTable) -> None:
-        self._table = table
-        self._plays: dict[str, list[Play]] = {}
-
-    def __getitem__(self, task_id: str) -> list[Play]:
-        if task_id not in self._plays:
-            self._plays[task_id] = self._solving_plays(task_id)
-        return self._plays[task_id]
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._table.templates)
-
-    def __len__(self) -> int:
-        return len(self._table.templates)
-
-    def __contains__(self, task_id: object) -> bool:
-        return task_id in self._table.templates
-
-    def _solving_plays(self, task_id: str) -> list[Play]:
-        recorded = self._table.solving_actions[task_id]
+    def plays(task_id: str) -> list[Play]:
+        recorded = table.solving_actions[task_id]
         if recorded:  # our solver's record; benchmarks/phyre_taskset.py re-simulates them
-            return [(self._codec.format(CellAction(cell=c, radius=r)),) for c, r in recorded]
-        task = self._table.tasks[task_id]
+            return [(codec.format(CellAction(cell=c, radius=r)),) for c, r in recorded]
+        task = table.tasks[task_id]
         simulator = TaskSimulator(task)
-        texts = [self._codec.format(BallAction(x=x, y=y, r=r)) for x, y, r in task.solutions]
-        return [(t,) for t in texts if simulator.evaluate(self._codec.parse(t).normalized()).solved]
+        texts = [codec.format(BallAction(x=x, y=y, r=r)) for x, y, r in task.solutions]
+        return [(t,) for t in texts if simulator.evaluate(codec.parse(t).normalized()).solved]
+
+    return Lazily(table.templates, plays)
