@@ -115,10 +115,11 @@ def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator) 
 
 def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Generator) -> list[str]:
     """Phase 2: |S| failing actions, each at distance ≥ ε from every action chosen so far."""
+    env.record_keyframes = False
+    start(env, task_id)  # a codec may read the live state (Cut the Rope's ropes): parse and sample at the start
     codec = env.codec
     kept = [codec.parse(t) for t in chosen]
     failures: list[str] = []
-    env.record_keyframes = False
     for _ in range(MAX_FAILURE_TRIES):
         if len(failures) >= len(chosen):
             break
@@ -126,7 +127,9 @@ def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Ge
         if any(codec.distance(candidate, other) < codec.epsilon for other in kept):
             continue
         text = codec.format(candidate)
-        if not _simulate(env, task_id, text)["solved"]:
+        solved = _simulate(env, task_id, text)["solved"]
+        start(env, task_id)
+        if not solved:
             failures.append(text)
             kept.append(candidate)
     return failures

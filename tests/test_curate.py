@@ -4,10 +4,15 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from icprl_testenv.env import TossCodec
-from installed import each_env
+from installed import each_env, installed
 from venvs import PluginVenv
+
+import icprl_core
+from icprl_core.curate import failing_actions, solving_actions
+from icprl_core.env import start
 
 
 def test_curate_builds_a_balanced_diverse_dataset_and_resumes(plugin_venv: PluginVenv, tmp_path):
@@ -84,3 +89,17 @@ def test_no_frames_keeps_no_keyframes(plugin_venv: PluginVenv, tmp_path):
     examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
     assert examples and all(e["frames"] == [] for e in examples)
     assert not list(out.glob("images/*/*/*_k*.png")) and json.loads((out / "manifest.json").read_text())["frames"] is False
+
+
+@installed("cutrope")
+def test_failing_actions_are_drawn_and_parsed_in_the_tasks_initial_state():
+    """Cut the Rope's codec reads the live ropes: the solving cut, parsed after a simulation had made it, was refused
+    ("Pin 1 was already cut") and stopped `icprl curate` on the test split."""
+    env, task = icprl_core.make("cutrope"), "box3-02"
+    rng = np.random.default_rng(0)
+    start(env, task)
+    chosen = solving_actions(env, task, 4, rng)
+    failures = failing_actions(env, task, chosen, rng)
+    assert chosen == ["[cut_pin(id=1)]"] and len(failures) == 1
+    start(env, task)
+    assert [env.codec.format(env.codec.parse(text)) for text in failures] == failures
