@@ -8,6 +8,7 @@ import pytest
 from icprl_core.protocols import ActionCodec, InvalidAction
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec, IPhyrePlan
 from icprl_envs_phyre.iphyre.game import Click
+from icprl_envs_phyre.iphyre.solver import frame_time
 
 
 @pytest.fixture
@@ -83,13 +84,17 @@ def test_mock_follows_deepphy_block_counts_and_time_range():
     assert sizes == {9, 10}
 
 
-def test_sample_is_on_the_grid_and_covers_every_block(codec):
+def test_sample_clicks_mid_frame_like_the_solvers_plans_and_covers_every_block(codec):
+    """Curated failures come from `sample`, solutions from the solver (frame_time): the same time grid, so that a
+    time's last digit does not give its label away."""
     rng = np.random.default_rng(1)
-    seen = set()
+    seen, times = set(), set()
     for _ in range(100):
         sample = codec.sample(rng)
-        assert all(abs(c.time * 10 - round(c.time * 10)) < 1e-9 and 0.1 <= c.time <= 15.0 for c in sample.clicks)
+        times |= {c.time for c in sample.clicks}
         seen |= {c.index for c in sample.clicks}
+    grid = {frame_time(frame, 10) for frame in range(1, 151)}
+    assert times <= grid and len(times) > 50 and min(grid) == 0.05 and max(grid) == 14.95
     assert seen == {0, 1, 2}
 
 

@@ -141,10 +141,12 @@ class IPhyreCodec:
 
     # ---- the action space -----------------------------------------------------------------------------------------
     def sample(self, rng: np.random.Generator) -> IPhyrePlan:
-        """Uniform over the discretized space: each block independently unclicked or clicked on the 0.1 s grid."""
+        """Uniform over the discretized space: each block independently unclicked or clicked in the middle of one of
+        the 0.1 s grid's frames (0.05, 0.15, ..., 14.95 s), where the solver's recorded plans click at 10 fps: curated
+        failures and solutions share one time grid, so that the digits of a time do not tell its label."""
         slots = round(MAX_TIME / SAMPLE_GRID)
-        choice = rng.integers(0, slots + 1, size=self.n_blocks)  # 0 = not clicked, s = at s * 0.1 s
-        return self.plan([Click(time=s * SAMPLE_GRID, index=i) for i, s in enumerate(choice) if s > 0])
+        choice = rng.integers(0, slots + 1, size=self.n_blocks)  # 0 = not clicked, s = in the s-th frame
+        return self.plan([Click(time=(s - 0.5) * SAMPLE_GRID, index=i) for i, s in enumerate(choice) if s > 0])
 
     def neighbors(self, action: Action, j: int, rng: np.random.Generator) -> list[IPhyrePlan]:
         """B_delta(a): a subset of the clicks shifted by +-0.5 s or +-1.0 s each, inside 0-15 s, click order kept."""
