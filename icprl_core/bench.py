@@ -167,10 +167,16 @@ def run_bench(
     began = time.monotonic()
     finished_at: dict[str, float] = {}
 
+    agent = config.agent
+    models = {role: str(options["model"]) for role, options in
+              (("policy", agent.policy_options), ("world_model", agent.world_model_options)) if "model" in options}
+
     def summary() -> dict[str, Any]:
         summaries = summarize(records)
-        for env, seconds in finished_at.items():
-            summaries[env].timing["wall_s"] = seconds
+        for env, s in summaries.items():
+            s.models = models
+            if env in finished_at:
+                s.timing["wall_s"] = finished_at[env]
         return summaries
 
     try:

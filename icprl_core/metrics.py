@@ -36,6 +36,9 @@ class EnvSummary(BaseModel):
     `wall_s`: the invocation's elapsed time until the env's last episode finished."""
     usage: Usage = Field(default_factory=Usage)
     """Tokens, replayed responses and cost summed over the episodes' attempts (zero when the models report none)."""
+    models: dict[str, str] = {}
+    """From `icprl bench`: the `model` option of the policy and of the world model where one was given (`gpt-4o`, the
+    torch world model's `all`), so that two agents of one backend read apart in tables and plots."""
 
 
 def success_rate_at(records: Sequence[Any], max_attempts: int) -> list[float]:

@@ -20,12 +20,24 @@ SUMMARY_MD = "summary.md"
 PLOT = "success_vs_attempts.png"
 
 
+def _named(s: dict[str, Any], role: str) -> str:
+    """A model's name, with the `model` option the run gave it in brackets (`openai[gpt-4o]`, `torch[all]`)."""
+    models = s.get("models") or {}
+    return s[role] + (f"[{models[role]}]" if role in models else "")
+
+
+def policy_label(s: dict[str, Any]) -> str:
+    return _named(s, "policy")
+
+
+def world_model_label(s: dict[str, Any]) -> str:
+    """`torch[all] (lcb)`, or "–" for a policy-only agent."""
+    return f"{_named(s, 'world_model')} ({s.get('strategy') or 'auto'})" if s.get("world_model") else "–"
+
+
 def agent_label(summary: EnvSummary | dict[str, Any]) -> str:
     s = summary if isinstance(summary, dict) else summary.model_dump()
-    label = s["policy"]
-    if s.get("world_model"):
-        label += f" + {s['world_model']} ({s.get('strategy') or 'auto'})"
-    return label
+    return policy_label(s) + (f" + {world_model_label(s)}" if s.get("world_model") else "")
 
 
 def write_summary(out: Path, summaries: dict[str, EnvSummary], plot: bool = True) -> None:
@@ -77,9 +89,8 @@ def markdown_table(runs: list[dict[str, Any]], paper_mock: bool = True) -> str:
         lines.append("| MOCK (paper) | – | " + " | ".join(cells) + " |")
     for run in runs:
         any_summary = next(iter(run.values()))
-        wm = f"{any_summary['world_model']} ({any_summary['strategy'] or 'auto'})" if any_summary["world_model"] else "–"
         cells = [_cell(run.get(env), k) for env, k in columns]
-        lines.append(f"| {any_summary['policy']} | {wm} | " + " | ".join(cells) + " |")
+        lines.append(f"| {policy_label(any_summary)} | {world_model_label(any_summary)} | " + " | ".join(cells) + " |")
     lines += ["", "| Agent | Env | Episodes | Runs | Avg. Att. | AUCCESS | Errors |", "|---|---|---|---|---|---|---|"]
     for run in runs:
         for env, s in sorted(run.items()):
@@ -217,8 +228,10 @@ def group_table(directories: list[Path], pattern: str) -> str:
                 groups[(record.env, found.group(1) if regex.groups else found.group(0))].append(record)
         if not groups:
             raise ValueError(f"{directory}: no task id matches --group-by {pattern!r}")
+        summary = load_summary(Path(directory))
         for (env, group), records in sorted(groups.items()):
             s = summarize_env(records).model_dump()
+            s["models"] = summary.get(env, {}).get("models", {})
             k = max(int(x) for x in s["success_rate_at"])
             lines.append(f"| {agent_label(s)} | {env} | {group} | {len(records)} | {_cell(s, 1)} | "
                          f"{_cell(s, k) if k > 1 else '–'} |")

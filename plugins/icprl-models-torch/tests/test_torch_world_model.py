@@ -223,3 +223,23 @@ def test_a_model_reading_the_state_text_trains_answers_and_records_its_options(t
     assert """--option 'action_decimals={"dots": 0}'""" in (tmp_path / "model" / "model_card.md").read_text()
     p = wm.predict([query(dot_image(0), "Cell: 1")])[0].p_succ
     assert 0.0 <= p <= 1.0
+
+
+def test_two_checkpoints_of_the_torch_world_model_read_apart_in_the_report(tmp_path):
+    """Both agents are `mock + torch (perturbation)` but for their `model` option: the tables name it."""
+    from icprl_core.bench import BenchConfig, run_bench
+    from icprl_core.models import AgentConfig, SearchConfig
+    from icprl_core.report import merge_report
+
+    def bench(out, **options):
+        agent = AgentConfig(world_model="torch", world_model_options=options, search=SearchConfig(samples=4))
+        run_bench(BenchConfig(envs=["iphyre"], tasks=1, agent=agent), out)
+        return out
+
+    runs = [bench(tmp_path / "default"), bench(tmp_path / "all", model="all")]
+    assert "| mock | torch (perturbation) |" in (runs[0] / "summary.md").read_text()
+    assert json.loads((runs[1] / "summary.json").read_text())["iphyre"]["models"] == {"world_model": "all"}
+    table, _ = merge_report(runs, tmp_path / "report", group_by=r"\d+")
+    text = table.read_text()
+    assert "| mock | torch (perturbation) |" in text and "| mock | torch[all] (perturbation) |" in text
+    assert "| mock + torch (perturbation) | iphyre |" in text and "| mock + torch[all] (perturbation) | iphyre |" in text
