@@ -1,16 +1,20 @@
 """A tiny random Qwen2.5-VL saved to a folder, so that tests and benchmarks run the real backends offline (SPEC §7).
 
-Nothing is downloaded: the config has tiny sizes, the tokenizer is a byte-level BPE without merges (every byte is a
-token, so any action grammar round-trips), and the image processor is `Qwen2VLImageProcessorPil` capped at a few
-patches per image.
+Nothing is downloaded: the config has tiny sizes, the tokenizer is a byte-level BPE (any text round-trips, so any action
+grammar does) with Qwen2's pre-tokenizer split (words, single digits, punctuation runs), and the image processor is
+`Qwen2VLImageProcessorPil` capped at a few patches per image. By default the BPE has no merges: every byte is a token.
+Given a `corpus`, it learns its merges from those texts (deterministic), as a real model's tokenizer did from its
+own: prompts become about 4x shorter than in bytes, which is what makes training on full runner prompts cheap on a CPU
+(attention is quadratic in their length).
 """
 
 from __future__ import annotations
 
 import pathlib
+from collections.abc import Iterable
 
 import torch
-from tokenizers import Tokenizer, decoders, models, pre_tokenizers
+from tokenizers import Regex, Tokenizer, decoders, models, pre_tokenizers, trainers
 from transformers import PreTrainedTokenizerFast, Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
 from transformers.models.qwen2_vl.image_processing_pil_qwen2_vl import Qwen2VLImageProcessorPil
 
@@ -29,14 +33,26 @@ PATCH = 14
 MERGE = 2
 MAX_IMAGE_PIXELS = (4 * PATCH * MERGE) ** 2  # at most 4x4 merged patches: 16 tokens per image
 MIN_IMAGE_PIXELS = (PATCH * MERGE) ** 2
+# Qwen2's pre-tokenizer pattern (its tokenizer.json): merges never cross a word, a digit or a punctuation run
+QWEN2_SPLIT = (r"(?i:'s|'t|'re|'ve|'m|'ll|'d)|[^\r\n\p{L}\p{N}]?\p{L}+|\p{N}| ?[^\s\p{L}\p{N}]+[\r\n]*|\s*[\r\n]+"
+               r"|\s+(?!\S)|\s+")
+MAX_MERGES = 2048
 
 
-def tiny_tokenizer() -> PreTrainedTokenizerFast:
-    """Byte-level BPE with the 256 byte symbols and Qwen's special tokens."""
+def tiny_tokenizer(corpus: Iterable[str] | None = None, merges: int = MAX_MERGES) -> PreTrainedTokenizerFast:
+    """Byte-level BPE over the 256 byte symbols with Qwen's special tokens; without a corpus no merges (every byte a
+    token), with one at most `merges` merges learned from it."""
     alphabet = sorted(pre_tokenizers.ByteLevel.alphabet())
     tokenizer = Tokenizer(models.BPE(vocab={c: i for i, c in enumerate(alphabet)}, merges=[]))
-    tokenizer.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+    tokenizer.pre_tokenizer = pre_tokenizers.Sequence([
+        pre_tokenizers.Split(Regex(QWEN2_SPLIT), behavior="isolated"),
+        pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=False),
+    ])
     tokenizer.decoder = decoders.ByteLevel()
+    if corpus is not None:
+        trainer = trainers.BpeTrainer(vocab_size=len(alphabet) + merges, initial_alphabet=alphabet,
+                                      show_progress=False)
+        tokenizer.train_from_iterator(corpus, trainer)
     tokenizer.add_special_tokens(SPECIAL_TOKENS)
     fast = PreTrainedTokenizerFast(
         tokenizer_object=tokenizer,
@@ -86,12 +102,13 @@ def tiny_config(tokenizer: PreTrainedTokenizerFast) -> Qwen2_5_VLConfig:
     )
 
 
-def save_tiny_qwen(path: pathlib.Path, seed: int = 0) -> pathlib.Path:
+def save_tiny_qwen(path: pathlib.Path, seed: int = 0, corpus: Iterable[str] | None = None) -> pathlib.Path:
     """Write a tiny random Qwen2.5-VL (config, safetensors weights, tokenizer, image processor, chat template) to
-    `path`, loadable offline with `from_pretrained` and by the `hf` backends (`--model PATH`)."""
+    `path`, loadable offline with `from_pretrained` and by the `hf` backends (`--model PATH`); its tokenizer's merges
+    learned from `corpus` when one is given."""
     path = pathlib.Path(path)
     path.mkdir(parents=True, exist_ok=True)
-    tokenizer = tiny_tokenizer()
+    tokenizer = tiny_tokenizer(corpus)
     torch.manual_seed(seed)
     model = Qwen2_5_VLForConditionalGeneration(tiny_config(tokenizer))
     model.generation_config.eos_token_id = tokenizer.eos_token_id

@@ -1,4 +1,5 @@
-"""The tiny model loads offline and ChatModel generates batched, reproducible, context-fitted samples."""
+"""The tiny model loads offline (its tokenizer round-trips any text, with or without learned merges) and ChatModel
+generates batched, reproducible, context-fitted samples."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from transformers import AutoModelForImageTextToText, AutoTokenizer
 from icprl_core.plugins import registry
 from icprl_core.prompting import Prompt
 from icprl_models_hf.chat import BadOption, ChatModel, ContextOverflow
+from icprl_models_hf.tiny import tiny_tokenizer
 
 
 def test_tiny_model_loads_with_from_pretrained(tiny_model_path):
@@ -21,6 +23,18 @@ def test_tiny_model_loads_with_from_pretrained(tiny_model_path):
     assert (tiny_model_path / "model.safetensors").exists()
     text = 'Cell: 12, Radius: 3 [{"time": 1.5, "index": 0}] [shoot(angle=45, power=0.5)]'
     assert tokenizer.decode(tokenizer(text)["input_ids"]) == text
+
+
+def test_tiny_tokenizer_learns_merges_from_a_corpus_deterministically_and_still_round_trips_any_text():
+    corpus = ["The ball is centred in the cell you choose. Answer in exactly this format:\nCell: N, Radius: R",
+              "Attempt 1: Cell: 34, Radius: 6 -> Failed (progress 0.00)."] * 5
+    merged, again, plain = tiny_tokenizer(corpus), tiny_tokenizer(corpus), tiny_tokenizer()
+    assert merged.get_vocab() == again.get_vocab()
+    assert len(plain(corpus[0])["input_ids"]) == len(corpus[0].encode())  # no merges: a token per byte
+    assert len(merged(corpus[0])["input_ids"]) < len(corpus[0]) / 3
+    assert merged.convert_ids_to_tokens(merged("Cell: 640")["input_ids"])[-3:] == ["6", "4", "0"]  # digit by digit
+    unseen = 'Zoë {"time": 12.75, "index": 3}\t✓'
+    assert merged.decode(merged(unseen)["input_ids"]) == unseen
 
 
 def test_generate_n_samples_per_prompt_reproducibly(chat_model, prompt_with_history):
