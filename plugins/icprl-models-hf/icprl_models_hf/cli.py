@@ -97,6 +97,8 @@ def sft_data_command(runs, single, curated, max_samples, envs, out) -> None:
 @sft_data_options
 @click.option("--epochs", type=click.IntRange(min=1), default=3, show_default=True, help="SFT: passes over the turns.")
 @click.option("--batch-size", type=click.IntRange(min=1), default=4, show_default=True, help="SFT: turns per step.")
+@click.option("--schedule", type=click.Choice(["constant", "linear"]), default="constant", show_default=True,
+              help="SFT: the learning rate constant, or falling linearly from --lr to 0 over the run's steps.")
 @click.option("--loss-on", type=click.Choice(["all", "solving"]), default="all", show_default=True,
               help="SFT: the answers of every turn, or of the solving turn only.")
 @click.option("--lora", is_flag=True, help="SFT: train a LoRA adapter (peft) instead of the full model.")
@@ -123,7 +125,7 @@ def sft_data_command(runs, single, curated, max_samples, envs, out) -> None:
 @click.option("--dtype", default="float32", show_default=True)
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 def train_policy_command(method, envs, model, init, out, data, runs, single, curated, max_samples, epochs,
-                         batch_size, loss_on, lora, lora_rank, lora_alpha, env_opts, **options) -> None:
+                         batch_size, schedule, loss_on, lora, lora_rank, lora_alpha, env_opts, **options) -> None:
     """Train a local VLM policy: Turn-Aware GRPO (default) or SFT; progress per step, resumable checkpoints.
 
     The paper's pipeline: `icprl bench` an expert, `--method sft --runs RUN`, then `--method grpo --init SFT_OUT`."""
@@ -132,8 +134,8 @@ def train_policy_command(method, envs, model, init, out, data, runs, single, cur
     if model is None and not (method == "grpo" and init is not None):
         raise click.UsageError("--model is required" + (" (or --init)" if method == "grpo" else ""))
     if method == "sft":
-        train_sft_command(envs, model, out, data, runs, single, curated, max_samples, epochs, batch_size, loss_on,
-                          lora, lora_rank, lora_alpha, options)
+        train_sft_command(envs, model, out, data, runs, single, curated, max_samples, epochs, batch_size, schedule,
+                          loss_on, lora, lora_rank, lora_alpha, options)
         return
     from icprl_models_hf.train_policy import GRPOConfig, train_policy
 
@@ -156,8 +158,8 @@ def train_policy_command(method, envs, model, init, out, data, runs, single, cur
     click.echo(json.dumps(figures))
 
 
-def train_sft_command(envs, model, out, data, runs, single, curated, max_samples, epochs, batch_size, loss_on, lora,
-                      lora_rank, lora_alpha, options) -> None:
+def train_sft_command(envs, model, out, data, runs, single, curated, max_samples, epochs, batch_size, schedule, loss_on,
+                      lora, lora_rank, lora_alpha, options) -> None:
     from icprl_models_hf.sft import SFTConfig, train_sft
 
     if data is None:  # build the conversations into the checkpoint folder, once
@@ -169,7 +171,7 @@ def train_sft_command(envs, model, out, data, runs, single, curated, max_samples
         raise click.UsageError("give either --data or --runs/--single, not both")
     fields = {k: options[k] for k in ("steps", "lr", "save_every", "seed", "device", "dtype") if options[k] is not None}
     config = _config(SFTConfig, data=str(data), model=str(model), epochs=epochs, batch_size=batch_size,
-                     loss_on=loss_on, lora=lora, lora_rank=lora_rank, lora_alpha=lora_alpha, **fields)
+                     schedule=schedule, loss_on=loss_on, lora=lora, lora_rank=lora_rank, lora_alpha=lora_alpha, **fields)
 
     def show(row: dict) -> None:
         click.echo(f"step {row['step']:>4} epoch {row['epoch']}: loss {row['loss']:.4f}", err=True)

@@ -40,6 +40,8 @@ class SFTConfig(BaseModel):
     epochs: int = Field(default=3, ge=1)
     steps: int | None = Field(default=None, ge=1, description="stop after this many steps (default: all epochs)")
     lr: float = Field(default=1e-5, gt=0)
+    schedule: Literal["constant", "linear"] = Field(
+        default="constant", description="linear: the rate falls from lr to 0 over the run's steps")
     batch_size: int = Field(default=4, ge=1, description="turns per gradient step")
     loss_on: Literal["all", "solving"] = "all"
     lora: bool = False
@@ -127,13 +129,22 @@ class SFTTrainer:
         size = self.config.batch_size
         return [self.turns[i] for i in order[at * size:(at + 1) * size]]
 
+    def rate(self, step: int) -> float:
+        """The learning rate of a step (0-based): `lr`, or with the linear schedule lr·(1 − step/total)."""
+        if self.config.schedule == "constant":
+            return self.config.lr
+        return self.config.lr * (1 - step / self.total)
+
     def train_step(self) -> dict[str, Any]:
         loss = answer_loss(self.chat.model, self.chat, self.batch(self.step))
+        lr = self.rate(self.step)
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
         self.optimizer.zero_grad()
         loss.backward()
         self.optimizer.step()
         self.step += 1
-        row = {"step": self.step, "epoch": (self.step - 1) // self.per_epoch + 1, "loss": loss.item()}
+        row = {"step": self.step, "epoch": (self.step - 1) // self.per_epoch + 1, "loss": loss.item(), "lr": lr}
         with open(self.out / "progress.jsonl", "a", encoding="utf-8") as handle:
             handle.write(json.dumps(row) + "\n")
         if self.step % self.config.save_every == 0 or self.step == self.total:

@@ -123,6 +123,20 @@ def test_sft_command_trains_checkpoints_and_resumes(iphyre_run, tiny_model_path,
     assert [r["step"] for r in rows] == [1, 2, 3] and all(np.isfinite(r["loss"]) for r in rows)
 
 
+def test_the_linear_schedule_falls_from_lr_to_zero_over_the_steps(iphyre_run, tiny_model_path, tmp_path):
+    data = tmp_path / "data"
+    from_runs([iphyre_run[0]], data)
+    rates = {}
+    for schedule in ("constant", "linear"):
+        config = SFTConfig(data=str(data), model=str(tiny_model_path), steps=4, batch_size=1, lr=1e-3,
+                           schedule=schedule)
+        rows = []
+        train_sft(config, tmp_path / schedule, on_step=rows.append)
+        rates[schedule] = [row["lr"] for row in rows]
+    assert rates["constant"] == [1e-3] * 4
+    assert rates["linear"] == pytest.approx([1e-3, 0.75e-3, 0.5e-3, 0.25e-3])
+
+
 def test_lora_trains_an_adapter_and_saves_a_merged_model(iphyre_run, tiny_model_path, tmp_path):
     pytest.importorskip("peft")
     data = tmp_path / "data"
