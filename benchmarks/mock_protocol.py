@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -30,14 +31,22 @@ SLACK = 2.0
 
 
 def bench(python: str, env: str, runs: int, workers: int, seed: int, out: Path) -> tuple[float, dict]:
+    python, out = os.path.abspath(python), out.absolute()  # abspath keeps a venv's symlinked interpreter
     args = [python, "-m", "icprl_core", "bench", "--env", env, "--policy", "mock", "--runs", str(runs),
             "--workers", str(workers), "--seed", str(seed), "--out", str(out), *POLICY_OPTIONS.get(env, [])]
+    out.parent.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    done = subprocess.run(args, capture_output=True, text=True)
+    # run outside the repository: `python -m` puts the working folder first on sys.path, where this checkout's
+    # icprl_core would shadow the one installed beside the baseline's interpreter
+    done = subprocess.run(args, capture_output=True, text=True, cwd=out.parent)
     wall = time.perf_counter() - started
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(args[2:])} failed: {done.stderr.strip().splitlines()[-1:]}")
-    return wall, json.loads((out / "summary.json").read_text())[env]
+    summary = json.loads((out / "summary.json").read_text())[env]
+    if summary.get("errors"):
+        first = next(r["error"] for r in map(json.loads, (out / "episodes.jsonl").open()) if r.get("error"))
+        raise SystemExit(f"{python} {' '.join(args[2:])}: {summary['errors']} episodes failed, the first with: {first}")
+    return wall, summary
 
 
 def records(out: Path) -> dict[tuple, dict]:
