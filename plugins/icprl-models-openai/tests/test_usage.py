@@ -99,7 +99,7 @@ def test_a_bench_run_totals_what_the_server_reported_and_a_second_run_on_the_cac
     records = [json.loads(line) for line in (tmp_path / "first" / "episodes.jsonl").read_text().splitlines()]
     assert all(a["usage"]["tokens_in"] > 0 and a["usage"]["replayed"] == 0 for r in records for a in r["attempts"])
     table = (tmp_path / "first" / "summary.md").read_text()
-    row = f"| openai | phyre | {spent.tokens_in:,} | {spent.cached:,} | {spent.tokens_out:,} | 0 | {spent.cost:.4f} |"
+    row = f"| openai[m] | phyre | {spent.tokens_in:,} | {spent.cached:,} | {spent.tokens_out:,} | 0 | {spent.cost:.4f} |"
     assert row in table
     assert f"tokens: {spent.tokens_in:,} in ({spent.cached:,} cached), {spent.tokens_out:,} out" in first.stdout
 
@@ -111,4 +111,4 @@ def test_a_bench_run_totals_what_the_server_reported_and_a_second_run_on_the_cac
                              str(tmp_path / "second"), "--out", str(tmp_path / "report")],
                             capture_output=True, text=True, timeout=120)
     assert report.returncode == 0, report.stderr
-    assert "| openai | phyre | 0 | 0 | 0 | 9 | 0.0000 |" in report.stdout
+    assert "| openai[m] | phyre | 0 | 0 | 0 | 9 | 0.0000 |" in report.stdout
