@@ -212,15 +212,16 @@ def plot_png(runs: list[dict[str, Any]]) -> bytes:
     return buffer.getvalue()
 
 
-def group_table(directories: list[Path], pattern: str) -> str:
+def group_table(directories: list[Path], runs: list[dict[str, Any]], pattern: str) -> str:
     """S.R. per group of tasks (Cut the Rope's boxes, Kinetix's sizes, PHYRE's templates), computed from each run's
-    `episodes.jsonl`: a task's group is the first match of `pattern` in its id (its first group, if it has one)."""
+    `episodes.jsonl` (`runs`: their summaries, for the agents' labels): a task's group is the first match of `pattern`
+    in its id (its first group, if it has one)."""
     try:
         regex = re.compile(pattern)
     except re.error as exc:
         raise ValueError(f"--group-by {pattern!r} is not a regular expression: {exc}") from None
     lines = ["| Agent | Env | Group | Episodes | S.R.@1 | S.R.@K |", "|---|---|---|---|---|---|"]
-    for directory in directories:
+    for directory, summary in zip(directories, runs):
         groups: dict[tuple[str, str], list[Any]] = defaultdict(list)
         for record in ResultsFile(Path(directory) / EPISODES).load():
             found = regex.search(record.task_id)
@@ -228,7 +229,6 @@ def group_table(directories: list[Path], pattern: str) -> str:
                 groups[(record.env, found.group(1) if regex.groups else found.group(0))].append(record)
         if not groups:
             raise ValueError(f"{directory}: no task id matches --group-by {pattern!r}")
-        summary = load_summary(Path(directory))
         for (env, group), records in sorted(groups.items()):
             s = summarize_env(records).model_dump()
             s["models"] = summary.get(env, {}).get("models", {})
@@ -242,7 +242,7 @@ def merge_report(directories: list[Path], out: Path, group_by: str | None = None
     """Merge several runs into one table (and, with `group_by`, one per group of tasks) and one plot; returns their
     paths."""
     runs = [load_summary(d) for d in directories]
-    text = markdown_table(runs) + (f"\n{group_table(directories, group_by)}" if group_by else "")
+    text = markdown_table(runs) + (f"\n{group_table(directories, runs, group_by)}" if group_by else "")
     paper = paper_table(sorted({env for run in runs for env in run}))
     text += "\n".join(paper) + "\n" if paper else ""
     out.mkdir(parents=True, exist_ok=True)
