@@ -44,7 +44,7 @@ def bench(python: str, env: str, runs: int, workers: int, seed: int, out: Path) 
         raise SystemExit(f"{' '.join(args[2:])} failed: {done.stderr.strip().splitlines()[-1:]}")
     summary = json.loads((out / "summary.json").read_text())[env]
     if summary.get("errors"):
-        first = next(r["error"] for r in map(json.loads, (out / "episodes.jsonl").open()) if r.get("error"))
+        first = next(r["error"] for r in records(out).values() if r.get("error"))
         raise SystemExit(f"{python} {' '.join(args[2:])}: {summary['errors']} episodes failed, the first with: {first}")
     return wall, summary
 
