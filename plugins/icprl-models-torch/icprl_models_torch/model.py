@@ -101,15 +101,18 @@ class WorldModelNet(nn.Module):
         mask = (texts > 0).unsqueeze(1)
         return conv(tokens.transpose(1, 2)).relu().masked_fill(~mask, 0.0).amax(dim=2)
 
-    def score(self, features: torch.Tensor, texts: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
-        """Bin logits (N, 11) for image features, action-text tokens and (with `state_length`) state-text tokens.
-        The text reaches the image twice: it modulates every location (FiLM, then a max over locations: "is there
-        something where the action acts?") and it attends over locations."""
+    def read_state(self, states: torch.Tensor) -> torch.Tensor:
+        """Features (N, text_dim) of state-text tokens: one per observation, shared by the actions asked about it."""
+        return self._read(states, self.state_position, self.state_conv)
+
+    def score(self, features: torch.Tensor, texts: torch.Tensor, state: torch.Tensor | None = None) -> torch.Tensor:
+        """Bin logits (N, 11) for image features, action-text tokens and (with `state_length`) state features
+        (`read_state`). The text reaches the image twice: it modulates every location (FiLM, then a max over
+        locations: "is there something where the action acts?") and it attends over locations."""
         text = self._read(texts, self.position_embedding, self.text_conv)
         if self.config.state_length:
-            if states is None:
-                raise ValueError("this world model reads the observation's text state: pass its tokens")
-            state = self._read(states, self.state_position, self.state_conv)
+            if state is None:
+                raise ValueError("this world model reads the observation's text state: pass its features")
             text = self.state_mix(torch.cat([text, state], dim=1)).relu()
         flat = features.flatten(2)  # (N, C+2, HW)
         attention = torch.einsum("nc,nch->nh", self.query(text), flat) / flat.shape[1] ** 0.5
@@ -120,7 +123,8 @@ class WorldModelNet(nn.Module):
         return self.head(torch.cat([text, attended, flat.mean(dim=2), present], dim=1))
 
     def forward(self, images: torch.Tensor, texts: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
-        return self.score(self.encode_image(images), texts, states)
+        state = self.read_state(states) if self.config.state_length and states is not None else None
+        return self.score(self.encode_image(images), texts, state)
 
 
 def expected_p(logits: torch.Tensor) -> torch.Tensor:

@@ -1,7 +1,13 @@
-"""The `icprl` plugin of this distribution: world model `torch`, trained by `icprl train-wm --backend torch`."""
+"""The `icprl` plugin of this distribution: world model `torch`, trained by `icprl train-wm --backend torch`, and the
+policy `torch`, which ranks an env's actions with such a checkpoint."""
 
 from icprl_core import hookimpl
 from icprl_core.plugins import lazy
+
+
+@hookimpl
+def icprl_register_policies(register):
+    register("torch", lazy("icprl_models_torch.policy:TorchPolicy"))
 
 
 @hookimpl

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import torch
 
-from icprl_core.models import Prediction, WorldModelQuery
+from icprl_core.models import DecisionRequest, Prediction, WorldModelQuery
 from icprl_models_torch import checkpoint
-from icprl_models_torch.model import encode_images, encode_text, sample_p
+from icprl_models_torch.model import WorldModelNet, encode_images, encode_text, sample_p
 
 
 DECIMAL = re.compile(r"\d+\.\d+")
+CHUNK = 256  # pairs per pass: on the 2-core machine 4,096 pairs took 1.2 s in chunks of 256, 3.9 s in one pass
 
 
 def query_text(env: str, action_text: str, decimals: dict[str, int] | None = None) -> str:
@@ -45,24 +45,35 @@ class TorchWorldModel:
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]:
         if not queries:
             return []
-        config = self.net.config
-        # The candidates of one decision share an observation: encode each distinct image once.
-        slots: dict[int, int] = {}
-        images = []
-        for q in queries:
-            key = id(q.request.observation)
-            if key not in slots:
-                slots[key] = len(images)
-                images.append(q.request.observation.annotated)
-        features = self.net.encode_image(encode_images(images, config.image_size).to(self.device))
-        index = torch.tensor([slots[id(q.request.observation)] for q in queries], device=self.device)
-        texts = encode_text([query_text(q.request.env, q.action_text, config.action_decimals) for q in queries],
-                            config.text_length)
-        states = (encode_text([q.request.observation.text for q in queries], config.state_length).to(self.device)
-                  if config.state_length else None)
-        logits = self.net.score(features[index], texts.to(self.device), states)
+        logits = bin_logits(self.net, [(q.request, q.action_text) for q in queries], self.device)
         temperatures = torch.tensor([q.temperature for q in queries], dtype=torch.float32, device=self.device)
         uniforms = torch.tensor([np.random.default_rng(q.seed).random() for q in queries], dtype=torch.float32,
                                 device=self.device)
         p = sample_p(logits, temperatures, uniforms).clamp(0.0, 1.0).cpu().tolist()
         return [Prediction(p_succ=v, text=f"predicted success probability {v:.2f}") for v in p]
+
+
+@torch.no_grad()
+def bin_logits(net: WorldModelNet, pairs: Sequence[tuple[DecisionRequest, str]], device: torch.device) -> torch.Tensor:
+    """The network's p_succ bin logits (N, 11) for (decision, action text) pairs: what the world model samples from
+    and the policy ranks by. The pairs of one decision share an observation, whose image and text state are encoded
+    once; the pairs go through the network in chunks of CHUNK (a batch's per-pair feature maps stay small)."""
+    config = net.config
+    slots: dict[int, int] = {}
+    observations = []
+    for request, _ in pairs:
+        key = id(request.observation)
+        if key not in slots:
+            slots[key] = len(observations)
+            observations.append(request.observation)
+    features = net.encode_image(encode_images([o.annotated for o in observations], config.image_size).to(device))
+    states = (net.read_state(encode_text([o.text for o in observations], config.state_length).to(device))
+              if config.state_length else None)
+    index = torch.tensor([slots[id(request.observation)] for request, _ in pairs], device=device)
+    texts = encode_text([query_text(request.env, text, config.action_decimals) for request, text in pairs],
+                        config.text_length).to(device)
+    return torch.cat([
+        net.score(features[index[i : i + CHUNK]], texts[i : i + CHUNK],
+                  states[index[i : i + CHUNK]] if states is not None else None)
+        for i in range(0, len(pairs), CHUNK)
+    ])

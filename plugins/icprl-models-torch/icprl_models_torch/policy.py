@@ -1,0 +1,101 @@
+"""The `torch` policy: ranks an env's actions with a torch network trained on curated solving and failing actions, as
+PHYRE's ranking agents do, and samples its answers from a tempered softmax over that ranking.
+
+Per decision, the candidates are the codec's whole discretized space where it has at most `candidates` actions
+(PHYRE's 512, Pooltool's 27, a Kinetix level's, Cut the Rope's), else `candidates` uniform draws of `codec.sample`
+(I-PHYRE's click times, Angry Birds' 9,191 shots). Each is scored s = logit p̂ by the network (a checkpoint of the
+torch world model's format: `model=all` by default, or a folder); answers are drawn from softmax(s / temperature),
+without replacement while distinct candidates last, so `n` answers are n different actions (the search's samples);
+temperature 0 gives the n best in order. Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates
+within the codec's ε of an earlier failed attempt are dropped first: the policy does not repeat what the history
+says failed. The draws use the decision's own seed, so answers do not depend on the batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import torch
+
+from icprl_core.models import DecisionRequest
+from icprl_core.protocols import ActionCodec, InvalidAction
+from icprl_models_torch import checkpoint
+from icprl_models_torch.model import expected_p
+from icprl_models_torch.world_model import bin_logits
+
+DEFAULT_MODEL = "all"
+
+
+class TorchPolicy:
+    uses_images = True
+
+    def __init__(self, model: str | None = None, candidates: int = 512, temperature: float = 0.3,
+                 device: str = "cpu", threads: int | None = None) -> None:
+        candidates, temperature = int(candidates), float(temperature)
+        if candidates < 1:
+            raise ValueError(f"candidates must be at least 1, got {candidates}")
+        if temperature < 0:
+            raise ValueError(f"temperature must be non-negative, got {temperature}")
+        if threads:
+            torch.set_num_threads(int(threads))
+        self.candidates, self.temperature = candidates, temperature
+        self.path = checkpoint.resolve(model or DEFAULT_MODEL)
+        self.net, self.meta = checkpoint.load(self.path)
+        self.device = torch.device(device)
+        self.net.to(self.device)
+
+    def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
+        rngs = [np.random.default_rng(request.seed) for request in requests]
+        pools = [self.pool(request, rng) for request, rng in zip(requests, rngs)]
+        pairs = [(request, text) for request, pool in zip(requests, pools) for text in pool]
+        scores = self.scores(pairs) if pairs else np.zeros(0)
+        answers, at = [], 0
+        for pool, rng in zip(pools, rngs):
+            answers.append(draw(pool, scores[at : at + len(pool)], n, self.temperature, rng))
+            at += len(pool)
+        return answers
+
+    def pool(self, request: DecisionRequest, rng: np.random.Generator) -> list[str]:
+        """The decision's candidate texts, distinct, minus those near an earlier failed attempt from the same start."""
+        codec: ActionCodec = request.codec
+        space = codec.actions() if hasattr(codec, "actions") else None
+        if space is None or len(space) > self.candidates:
+            space = [codec.sample(rng) for _ in range(self.candidates)]
+        actions = list({codec.format(a): a for a in space}.items())
+        failed = failed_attempts(request)
+        kept = [text for text, a in actions if not any(codec.distance(a, f) < codec.epsilon for f in failed)]
+        return kept or [text for text, _ in actions]  # all tried: the history cannot narrow the choice further
+
+    @torch.no_grad()
+    def scores(self, pairs: list[tuple[DecisionRequest, str]]) -> np.ndarray:
+        """s = logit p̂ of each (decision, action text) pair."""
+        p = expected_p(bin_logits(self.net, pairs, self.device)).clamp(1e-6, 1 - 1e-6)
+        return torch.log(p / (1 - p)).cpu().numpy().astype(np.float64)
+
+
+def failed_attempts(request: DecisionRequest) -> list:
+    """The actions of earlier failed attempts where every attempt starts from the task's initial state and is one
+    action (elsewhere an earlier attempt's action says nothing of this state)."""
+    protocol = request.protocol
+    if not protocol.resets_between_attempts or protocol.max_steps_per_attempt > 1:
+        return []
+    out = []
+    for entry in request.history:
+        try:
+            out.append(request.codec.parse(entry.action_text))
+        except InvalidAction:
+            continue
+    return out
+
+
+def draw(pool: list[str], scores: np.ndarray, n: int, temperature: float, rng: np.random.Generator) -> list[str]:
+    """n texts from softmax(scores / temperature), without replacement while the pool lasts (then from the start
+    again); temperature 0: the best first."""
+    if not pool:
+        return []
+    if temperature == 0:
+        order = np.argsort(-scores, kind="stable")
+    else:  # Gumbel top-k: sampling without replacement from the tempered softmax
+        order = np.argsort(-(scores / temperature + rng.gumbel(size=len(scores))), kind="stable")
+    return [pool[order[i % len(pool)]] for i in range(n)]

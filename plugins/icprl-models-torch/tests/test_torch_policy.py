@@ -1,0 +1,95 @@
+"""The torch policy: ranks a real env's actions by the shipped network, samples distinct answers with the decision's
+seed, does not repeat a failed attempt, and plays through `icprl bench`."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from icprl_core.env import start
+from icprl_core.models import DecisionRequest, HistoryEntry, WorldModelQuery
+from icprl_core.plugins import registry
+from icprl_models_torch.policy import TorchPolicy
+from icprl_models_torch.world_model import TorchWorldModel
+
+
+def decision(env_name: str, task: int = 0, seed: int = 1, history=()) -> DecisionRequest:
+    env = registry().make_environment(env_name)
+    task_id = env.task_ids("test")[task]
+    start(env, task_id)
+    return DecisionRequest(env=env_name, task_id=task_id, protocol=env.protocol, observation=env.observation,
+                           attempt=len(history) + 1, history=list(history), seed=seed, codec=env.codec)
+
+
+@pytest.fixture(scope="module")
+def policy():
+    return TorchPolicy(temperature=0.3)
+
+
+@pytest.fixture(scope="module")
+def phyre_request():
+    return decision("phyre")
+
+
+def test_the_policy_is_a_registered_plugin():
+    assert registry().get("policies", "torch").distribution == "icprl-models-torch"  # found by its entry point
+    assert isinstance(registry().build("policies", "torch", candidates=8), TorchPolicy)
+
+
+def test_at_temperature_zero_it_answers_the_world_model_s_best_actions_in_order(phyre_request):
+    """The policy's ranking is the torch world model's p̂ on the same checkpoint, over PHYRE's whole space."""
+    codec = phyre_request.codec
+    texts = [codec.format(a) for a in codec.actions()]
+    wm = TorchWorldModel(model="all")
+    p = [x.p_succ for x in wm.predict([WorldModelQuery(request=phyre_request, action_text=t) for t in texts])]
+    best = [texts[i] for i in np.argsort(-np.asarray(p), kind="stable")[:5]]
+    assert TorchPolicy(temperature=0).propose([phyre_request], 5) == [best]
+
+
+def test_answers_are_distinct_reproducible_and_do_not_depend_on_the_batch(policy, phyre_request):
+    other = decision("phyre", task=3, seed=7)
+    first, second = policy.propose([phyre_request, other], 32)
+    assert len(set(first)) == 32 and all(phyre_request.codec.parse(t) for t in first)
+    assert policy.propose([phyre_request], 32) == [first] and policy.propose([other], 32) == [second]
+    reseeded = phyre_request.model_copy(update={"seed": 2})
+    assert policy.propose([reseeded], 32) != [first]
+
+
+def test_a_failed_attempt_and_its_neighbourhood_are_not_proposed_again(phyre_request):
+    greedy = TorchPolicy(temperature=0)
+    best = greedy.propose([phyre_request], 1)[0][0]
+    failed = HistoryEntry(attempt=1, action_text=best, valid=True)
+    again = decision("phyre", history=[failed])
+    codec = again.codec
+    answers = greedy.propose([again], 64)[0]
+    assert all(codec.distance(codec.parse(t), codec.parse(best)) >= codec.epsilon for t in answers)
+    # where attempts do not restart from one state (Pooltool's table moves on), the history does not narrow it
+    moving = again.model_copy(update={"protocol": again.protocol.model_copy(update={"resets_between_attempts": False})})
+    assert greedy.propose([moving], 1)[0][0] == best
+
+
+def test_a_space_larger_than_the_candidates_is_sampled():
+    """Angry Birds has 9,191 shots: the policy scores `candidates` uniform draws of them."""
+    request = decision("angrybirds")
+    answers = TorchPolicy(candidates=64, temperature=1.0).propose([request], 100)[0]
+    assert len(set(answers)) <= 64 and len(answers) == 100
+    assert all(request.codec.parse(t) for t in answers)
+
+
+def test_icprl_bench_plays_the_torch_policy_and_a_bad_option_is_one_line(tmp_path):
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "icprl_core", "bench", "--env", "iphyre", "--tasks", "1",
+                           "--attempts", "3", "--policy", "torch", "--out", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    record = json.loads((out / "episodes.jsonl").read_text().splitlines()[0])
+    tried = [a["action_text"] for a in record["attempts"]]
+    assert all(a["valid"] for a in record["attempts"]) and len(set(tried)) == len(tried)
+    assert "| torch |" in (out / "summary.md").read_text()
+    bad = subprocess.run([sys.executable, "-m", "icprl_core", "bench", "--env", "iphyre", "--tasks", "1", "--policy",
+                          "torch", "--policy-option", "candidates=0", "--out", str(tmp_path / "bad")],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert bad.returncode != 0 and "candidates must be at least 1, got 0" in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
