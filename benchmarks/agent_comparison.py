@@ -1,7 +1,10 @@
-"""The paper's agent rows on one env, in one invocation: MOCK policy-only, MOCK + oracle world model, MOCK + torch
-world model (the paper-setup checkpoint, trained on PHYRE and I-PHYRE), MOCK + torch-all (the checkpoint trained on
-all six envs) (PUCT search, the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each and the
-ratios to MOCK policy-only, the baseline measured in the same run.
+"""The paper's agent rows on one env, in one invocation, each `POLICY[+WORLD_MODEL]` of --agents (default: all
+six): MOCK policy-only; MOCK + the oracle world model; MOCK + torch (the paper-setup checkpoint, trained on PHYRE and
+I-PHYRE); MOCK + torch-all (the checkpoint trained on all six envs); the torch policy alone (the env's actions ranked
+by the torch-all network, no MOCK candidates); torch policy + torch-all, the project's own agent. An agent with a
+world model runs the PUCT search (the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each, the
+ratios to MOCK policy-only (the baseline measured in the same run) and the paper's GPT-o3 (#11) and best ICPRL (#36)
+rows for the env.
 
     python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--out DIR [--resume]]
 
@@ -17,10 +20,34 @@ from pathlib import Path
 
 from icprl_core.bench import BenchConfig, run_bench
 from icprl_core.models import AgentConfig, SearchConfig
+from icprl_core.paper import TABLE3
 from icprl_core.report import merge_report
 
-# --world-models names that are a world model with options: the torch backend's shipped checkpoints by name
+AGENTS = "mock,mock+oracle,mock+torch,mock+torch-all,torch,torch+torch-all"
+# names that are a component with options: the torch backend's shipped `all` checkpoint as a world model
 WORLD_MODELS = {"torch-all": ("torch", {"model": "all"})}
+PAPER_ROWS = (11, 36)  # GPT-o3 policy-only, the paper's best ICPRL agent (Qwen-7B P&I GRPO + its world model)
+
+
+def agent(label: str, args: argparse.Namespace) -> AgentConfig:
+    """The AgentConfig of `POLICY[+WORLD_MODEL]`; MOCK answers unparseable text at --invalid-share."""
+    policy, _, world_model = label.partition("+")
+    options = {"invalid_share": args.invalid_share} if policy == "mock" else {}
+    if not world_model:
+        return AgentConfig(policy=policy, policy_options=options)
+    name, wm_options = WORLD_MODELS.get(world_model, (world_model, {}))
+    return AgentConfig(policy=policy, policy_options=options, world_model=name, world_model_options=wm_options,
+                       strategy=args.strategy, search=SearchConfig(samples=args.samples, budget=args.budget))
+
+
+def paper_lines(env: str) -> list[str]:
+    lines = []
+    for row in (r for r in TABLE3 if r.row in PAPER_ROWS):
+        rates = row.rates(env)
+        if rates:
+            cells = "   ".join(f"S.R.@{k} {v:6.2f}%" for k, v in rates.items())
+            lines.append(f"  paper #{row.row:02d} {row.label}: {cells}")
+    return lines
 
 
 def main() -> None:
@@ -32,8 +59,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--strategy", default="auto")
     parser.add_argument("--invalid-share", type=float, default=0.0, help="MOCK's share of unparseable answers")
-    parser.add_argument("--world-models", default="oracle,torch,torch-all",
-                        help=f"comma-separated world models or {', '.join(WORLD_MODELS)}")
+    parser.add_argument("--agents", default=AGENTS,
+                        help=f"comma-separated POLICY[+WORLD_MODEL]; world models may be {', '.join(WORLD_MODELS)}")
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--budget", type=int, default=32)
     parser.add_argument("--out", type=Path, default=None)
@@ -42,27 +69,25 @@ def main() -> None:
     out = args.out or Path(tempfile.mkdtemp(prefix="icprl-agents-"))
     if not args.resume and out.exists() and any(out.glob("*/config.json")):
         raise SystemExit(f"{out} holds runs already: pass --resume to continue them, or another --out")
-    mock = {"invalid_share": args.invalid_share}
-    agents = [("mock", AgentConfig(policy="mock", policy_options=mock))]
-    for name in filter(None, args.world_models.split(",")):
-        world_model, options = WORLD_MODELS.get(name, (name, {}))
-        agents.append((f"mock+{name}", AgentConfig(
-            policy="mock", policy_options=mock, world_model=world_model, world_model_options=options,
-            strategy=args.strategy, search=SearchConfig(samples=args.samples, budget=args.budget))))
+    agents = [(label, agent(label, args)) for label in filter(None, args.agents.split(","))]
     rows, dirs = [], []
-    for label, agent in agents:
+    for label, agent_config in agents:
         config = BenchConfig(envs=[args.env], split=args.split, tasks=args.tasks, runs=args.runs,
-                             workers=args.workers, agent=agent)
+                             workers=args.workers, agent=agent_config)
         summary = run_bench(config, out / label, resume=args.resume)[args.env]
         k = max(int(x) for x in summary["success_rate_at"])
         rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, summary))
         dirs.append(out / label)
     base1, basek = rows[0][1], rows[0][2]
     print(f"{args.env}, split {args.split}, {rows[0][4]['episodes']} episodes per agent ({args.runs} runs)")
+    oracle = next((srk for label, _, srk, _, _ in rows if label == "mock+oracle"), None)
     for label, sr1, srk, k, _ in rows:
         r1 = f"{sr1 / base1:.1f}x" if base1 else "n/a"
         rk = f"{srk / basek:.2f}x" if basek else "n/a"
-        print(f"  {label:<16} S.R.@1 {100 * sr1:6.2f}% ({r1} MOCK)   S.R.@{k} {100 * srk:6.2f}% ({rk} MOCK)")
+        gap = (f"   closes {100 * (srk - basek) / (oracle - basek):.0f}% of the MOCK to MOCK+oracle gap"
+               if oracle is not None and oracle > basek and label not in ("mock", "mock+oracle") else "")
+        print(f"  {label:<16} S.R.@1 {100 * sr1:6.2f}% ({r1} MOCK)   S.R.@{k} {100 * srk:6.2f}% ({rk} MOCK){gap}")
+    print("\n".join(paper_lines(args.env)))
     table, plot = merge_report(dirs, out)
     print(f"table {table}, plot {plot}")
 
