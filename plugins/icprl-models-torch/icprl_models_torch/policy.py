@@ -4,11 +4,11 @@ PHYRE's ranking agents do, and samples its answers from a tempered softmax over 
 Per decision, the candidates are the codec's whole discretized space where it has at most `candidates` actions
 (PHYRE's 512, Pooltool's 27, a Kinetix level's, Cut the Rope's), else `candidates` uniform draws of `codec.sample`
 (I-PHYRE's click times, Angry Birds' 9,191 shots). Each is scored s = logit p̂ by the network (a checkpoint of the
-torch world model's format: `model=all` by default, or a folder); answers are drawn from softmax(s / temperature),
-without replacement while distinct candidates last, so `n` answers are n different actions (the search's samples);
-temperature 0 gives the n best in order. Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates
-within the codec's ε of an earlier failed attempt are dropped first: the policy does not repeat what the history
-says failed. The draws use the decision's own seed, so answers do not depend on the batch.
+torch world model's format: `model=all` by default, or a folder); the n answers are n draws from
+softmax(s / temperature) (temperature 0: the best, n times), so a PUCT search's prior is the policy's preference.
+Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates within the codec's ε of an earlier failed
+attempt are dropped first: the policy does not repeat what the history says failed. The draws use the decision's own
+seed, so answers do not depend on the batch.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ DEFAULT_MODEL = "all"
 class TorchPolicy:
     uses_images = True
 
-    def __init__(self, model: str | None = None, candidates: int = 512, temperature: float = 0.3,
+    def __init__(self, model: str | None = None, candidates: int = 2048, temperature: float = 0.3,
                  device: str = "cpu", threads: int | None = None) -> None:
         candidates, temperature = int(candidates), float(temperature)
         if candidates < 1:
@@ -90,12 +90,11 @@ def failed_attempts(request: DecisionRequest) -> list:
 
 
 def draw(pool: list[str], scores: np.ndarray, n: int, temperature: float, rng: np.random.Generator) -> list[str]:
-    """n texts from softmax(scores / temperature), without replacement while the pool lasts (then from the start
-    again); temperature 0: the best first."""
+    """n independent draws from softmax(scores / temperature), as a sampling VLM answers n times: the search's prior
+    is then the policy's preference; temperature 0: the best, n times."""
     if not pool:
         return []
     if temperature == 0:
-        order = np.argsort(-scores, kind="stable")
-    else:  # Gumbel top-k: sampling without replacement from the tempered softmax
-        order = np.argsort(-(scores / temperature + rng.gumbel(size=len(scores))), kind="stable")
-    return [pool[order[i % len(pool)]] for i in range(n)]
+        return [pool[int(np.argmax(scores))]] * n
+    noise = rng.gumbel(size=(n, len(scores)))  # Gumbel-max: argmax(s / τ + g) is a draw from softmax(s / τ)
+    return [pool[i] for i in np.argmax(scores / temperature + noise, axis=1)]

@@ -38,23 +38,31 @@ def test_the_policy_is_a_registered_plugin():
     assert isinstance(registry().build("policies", "torch", candidates=8), TorchPolicy)
 
 
-def test_at_temperature_zero_it_answers_the_world_model_s_best_actions_in_order(phyre_request):
+def test_at_temperature_zero_it_answers_the_world_model_s_best_action(phyre_request):
     """The policy's ranking is the torch world model's p̂ on the same checkpoint, over PHYRE's whole space."""
     codec = phyre_request.codec
     texts = [codec.format(a) for a in codec.actions()]
     wm = TorchWorldModel(model="all")
     p = [x.p_succ for x in wm.predict([WorldModelQuery(request=phyre_request, action_text=t) for t in texts])]
-    best = [texts[i] for i in np.argsort(-np.asarray(p), kind="stable")[:5]]
-    assert TorchPolicy(temperature=0).propose([phyre_request], 5) == [best]
+    assert TorchPolicy(temperature=0).propose([phyre_request], 3) == [[texts[int(np.argmax(p))]] * 3]
 
 
-def test_answers_are_distinct_reproducible_and_do_not_depend_on_the_batch(policy, phyre_request):
+def test_answers_are_draws_from_the_tempered_softmax(policy, phyre_request):
+    pool = policy.pool(phyre_request, np.random.default_rng(phyre_request.seed))
+    scores = policy.scores([(phyre_request, t) for t in pool])
+    share = np.exp((scores - scores.max()) / policy.temperature)
+    share /= share.sum()
+    answers = policy.propose([phyre_request], 4000)[0]
+    for i in np.argsort(-share)[:3]:
+        assert answers.count(pool[i]) / 4000 == pytest.approx(share[i], abs=0.03)
+    assert all(phyre_request.codec.parse(t) for t in answers)
+
+
+def test_answers_follow_the_decision_s_seed_not_the_batch(policy, phyre_request):
     other = decision("phyre", task=3, seed=7)
     first, second = policy.propose([phyre_request, other], 32)
-    assert len(set(first)) == 32 and all(phyre_request.codec.parse(t) for t in first)
     assert policy.propose([phyre_request], 32) == [first] and policy.propose([other], 32) == [second]
-    reseeded = phyre_request.model_copy(update={"seed": 2})
-    assert policy.propose([reseeded], 32) != [first]
+    assert policy.propose([phyre_request.model_copy(update={"seed": 2})], 32) != [first]
 
 
 def test_a_failed_attempt_and_its_neighbourhood_are_not_proposed_again(phyre_request):
@@ -73,8 +81,8 @@ def test_a_failed_attempt_and_its_neighbourhood_are_not_proposed_again(phyre_req
 def test_a_space_larger_than_the_candidates_is_sampled():
     """Angry Birds has 9,191 shots: the policy scores `candidates` uniform draws of them."""
     request = decision("angrybirds")
-    answers = TorchPolicy(candidates=64, temperature=1.0).propose([request], 100)[0]
-    assert len(set(answers)) <= 64 and len(answers) == 100
+    answers = TorchPolicy(candidates=64, temperature=10.0).propose([request], 400)[0]
+    assert 32 < len(set(answers)) <= 64 and len(answers) == 400
     assert all(request.codec.parse(t) for t in answers)
 
 
