@@ -20,9 +20,8 @@ import torch
 
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, InvalidAction
-from icprl_models_torch import checkpoint
 from icprl_models_torch.model import expected_p
-from icprl_models_torch.world_model import bin_logits
+from icprl_models_torch.world_model import TorchWorldModel, bin_logits
 
 DEFAULT_MODEL = "all"
 
@@ -37,13 +36,8 @@ class TorchPolicy:
             raise ValueError(f"candidates must be at least 1, got {candidates}")
         if temperature < 0:
             raise ValueError(f"temperature must be non-negative, got {temperature}")
-        if threads:
-            torch.set_num_threads(int(threads))
         self.candidates, self.temperature = candidates, temperature
-        self.path = checkpoint.resolve(model or DEFAULT_MODEL)
-        self.net, self.meta = checkpoint.load(self.path)
-        self.device = torch.device(device)
-        self.net.to(self.device)
+        self.ranker = TorchWorldModel(model or DEFAULT_MODEL, device=device, threads=threads)  # its network ranks
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
         rngs = [np.random.default_rng(request.seed) for request in requests]
@@ -70,7 +64,7 @@ class TorchPolicy:
     @torch.no_grad()
     def scores(self, pairs: list[tuple[DecisionRequest, str]]) -> np.ndarray:
         """s = logit p̂ of each (decision, action text) pair."""
-        p = expected_p(bin_logits(self.net, pairs, self.device)).clamp(1e-6, 1 - 1e-6)
+        p = expected_p(bin_logits(self.ranker.net, pairs, self.ranker.device)).clamp(1e-6, 1 - 1e-6)
         return torch.log(p / (1 - p)).cpu().numpy().astype(np.float64)
 
 
