@@ -185,6 +185,12 @@ class World:
                            body_type=pymunk.Body.KINEMATIC)
 
     # ---- state -------------------------------------------------------------------------------------------------
+    def __del__(self) -> None:
+        """Empty the space before pymunk frees it: the cycle collector frees bodies and spaces in any order, and a body
+        freed before the space that lists it corrupts Chipmunk's memory (a segfault in pymunk's `Body.freebody`)."""
+        if "space" in self.__dict__:
+            self.space.remove(*self.space.constraints, *self.space.shapes, *self.space.bodies)
+
     def alive(self, kind: str) -> list[Thing]:
         return [t for t in self.things.values() if t.alive and t.kind == kind]
 

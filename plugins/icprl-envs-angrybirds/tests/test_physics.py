@@ -144,3 +144,11 @@ def test_objects_beyond_the_level_edge_are_removed():
     world = World(level(pig(8.0), LevelObject(kind="Pig", type="BasicSmall", x=9.5, y=5.0)))
     world.step()
     assert world.pigs_left == 1
+
+
+def test_a_discarded_world_empties_its_space_before_pymunk_frees_it():
+    world = World(level(pig(2.0), pig(4.0)))
+    world.shoot(30, 0.7)
+    space = world.space
+    world.__del__()  # what the interpreter runs first when it collects the world, cycles included
+    assert not space.bodies and not space.shapes and not space.constraints

@@ -100,6 +100,12 @@ class CutRopeWorld:
             self.pin_ropes[i] = self._make_rope((pin.x, pin.y), level.rope_length(i))
         self._check_frame()
 
+    def __del__(self) -> None:
+        """Empty the space before pymunk frees it: the cycle collector frees bodies and spaces in any order, and a body
+        freed before the space that lists it corrupts Chipmunk's memory (a segfault in pymunk's `Body.freebody`)."""
+        if "space" in self.__dict__:
+            self.space.remove(*self.space.constraints, *self.space.shapes, *self.space.bodies)
+
     # ---- construction --------------------------------------------------------------------------------------------
     def _make_rope(self, anchor: tuple[float, float], length: float) -> Rope:
         """A chain from `anchor` to the candy, its particles laid on the straight line (they sag if it is slack)."""

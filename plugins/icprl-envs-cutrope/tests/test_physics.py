@@ -101,3 +101,11 @@ def test_the_world_is_deterministic():
         world.cut_pin(0)
         world.run(2.0)
     assert a.candy_position() == b.candy_position()
+
+
+def test_a_discarded_world_empties_its_space_before_pymunk_frees_it():
+    world = CutRopeWorld(level(pins=[{"x": 160, "y": 100}]))
+    world.run(0.2)
+    space = world.space
+    world.__del__()  # what the interpreter runs first when it collects the world, cycles included
+    assert not space.bodies and not space.shapes and not space.constraints

@@ -206,6 +206,12 @@ class KinetixWorld:
         self._event = EVENT_RED
 
     # ---- stepping -----------------------------------------------------------------------------------------------
+    def __del__(self) -> None:
+        """Empty the space before pymunk frees it: the cycle collector frees bodies and spaces in any order, and a body
+        freed before the space that lists it corrupts Chipmunk's memory (a segfault in pymunk's `Body.freebody`)."""
+        if "space" in self.__dict__:
+            self.space.remove(*self.space.constraints, *self.space.shapes, *self.space.bodies)
+
     def step(self, motors: tuple[float, ...], thrusters: tuple[float, ...]) -> int:
         """One env step: frame-skip substeps; the event of the first substep that had one, else EVENT_NAN when the
         state went NaN (Kinetix's other early end), else 0."""

@@ -113,3 +113,11 @@ def test_nan_state_ends_the_episode(blue_drop):
     world = KinetixWorld(blue_drop)
     world.bodies[-1].velocity = (math.nan, 0.0)
     assert world.step(*IDLE) == EVENT_NAN
+
+
+def test_a_discarded_world_empties_its_space_before_pymunk_frees_it(blue_drop):
+    world = KinetixWorld(blue_drop)
+    world.step(*IDLE)
+    space = world.space
+    world.__del__()  # what the interpreter runs first when it collects the world, cycles included
+    assert not space.bodies and not space.shapes and not space.constraints

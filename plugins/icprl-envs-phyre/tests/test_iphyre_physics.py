@@ -67,24 +67,29 @@ def test_support_is_solved_by_removing_both_supports_and_not_by_waiting():
 
 def test_elimination_removes_the_block_and_its_constraints():
     params = GameParams.model_validate({**SUPPORT, "joint": [[0, 2]]})
-    with World(params) as world:
-        assert len(world.space.constraints) == 1
-        assert world.eliminate(0) == 0
-        assert not world.present[0] and len(world.space.constraints) == 0
-        assert world.eliminate(0) is None  # already gone: the click hits nothing
-        assert world.click(10.0, 10.0) is None
-        world.close()
-        assert not world.space.bodies and not world.space.shapes
+    world = World(params)
+    assert len(world.space.constraints) == 1
+    assert world.eliminate(0) == 0
+    assert not world.present[0] and len(world.space.constraints) == 0
+    assert world.eliminate(0) is None  # already gone: the click hits nothing
+    assert world.click(10.0, 10.0) is None
+
+
+def test_a_discarded_world_empties_its_space_before_pymunk_frees_it():
+    world = World(GameParams.model_validate({**SUPPORT, "joint": [[0, 2]]}))
+    space = world.space
+    world.__del__()  # what the interpreter runs first when it collects the world, cycles included
+    assert not space.bodies and not space.shapes and not space.constraints
 
 
 def test_dynamic_blocks_copy_the_zero_length_moment_quirk():
     params = GameParams.model_validate({**SUPPORT, "dynamic": [0, 0, 1], "eli": [1, 0, 0]})
     assert DYNAMIC_BLOCK_MOMENT == pytest.approx(66.6667, abs=1e-3)
     bar = GameParams.model_validate({**SUPPORT, "eli": [1, 0, 0], "dynamic": [0, 1, 1]})
-    with World(bar) as world:
-        assert world.bodies[1].moment == pytest.approx(DYNAMIC_BLOCK_MOMENT)
-    with World(params) as world:
-        assert world.bodies[2].moment == pytest.approx(20.0**2 / 2)
+    world = World(bar)
+    assert world.bodies[1].moment == pytest.approx(DYNAMIC_BLOCK_MOMENT)
+    world = World(params)
+    assert world.bodies[2].moment == pytest.approx(20.0**2 / 2)
 
 
 @pytest.mark.parametrize(

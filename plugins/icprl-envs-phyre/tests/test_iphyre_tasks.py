@@ -100,8 +100,8 @@ def test_every_recorded_solution_solves_and_no_game_is_solved_by_waiting(own, fp
 def test_each_gray_block_is_removed_by_a_click_on_its_own_centre(own):
     for game in own.games:
         for index, block in enumerate(game.params.eliminable_blocks):
-            with World(game.params) as world:
-                assert world.eliminate(index) == block
+            world = World(game.params)
+            assert world.eliminate(index) == block
 
 
 def test_own_schema_round_trips_through_a_task_file(own, tmp_path):

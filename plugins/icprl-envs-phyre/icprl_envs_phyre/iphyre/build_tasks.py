@@ -97,9 +97,9 @@ def _penetration(params: GameParams) -> list[float]:
 
 def _clicks_hit_own_block(params: GameParams) -> bool:
     for index, block in enumerate(params.eliminable_blocks):
-        with World(params) as world:
-            if world.eliminate(index) != block:
-                return False
+        world = World(params)
+        if world.eliminate(index) != block:
+            return False
     return True
 
 

@@ -93,17 +93,11 @@ class World:
             self._constrain(i, j, spring)
         self.ball_bodies = self.bodies[len(params.block) :]
 
-    def __enter__(self) -> World:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        """Empty the space. pymunk's spaces and bodies sit in reference cycles, and the cycle collector may free a
-        body before the space that still lists it, which corrupts Chipmunk's memory; an empty space is safe."""
-        space = self.space
-        space.remove(*space.constraints, *space.shapes, *space.bodies)
+    def __del__(self) -> None:
+        """Empty the space before pymunk frees it: the cycle collector frees bodies and spaces in any order, and a body
+        freed before the space that lists it corrupts Chipmunk's memory (a segfault in pymunk's `Body.freebody`)."""
+        if "space" in self.__dict__:
+            self.space.remove(*self.space.constraints, *self.space.shapes, *self.space.bodies)
 
     def _add(self, body: pymunk.Body, shape: pymunk.Shape) -> None:
         shape.elasticity = ELASTICITY
@@ -158,8 +152,8 @@ class World:
 
 def initial_pose(params: GameParams) -> Pose:
     """Where everything starts."""
-    with World(params) as world:
-        return world.pose()
+    world = World(params)
+    return world.pose()
 
 
 def click_frames(clicks: Sequence[Click], fps: int) -> list[int]:
@@ -180,42 +174,42 @@ def run_plan(params: GameParams, clicks: Sequence[Click], fps: int, record_poses
     """Play one episode: the clicks at their frames, one physics step per frame, until every ball is below the
     screen (solved) or the 15 s clock runs out. With `record_poses`, keep the pose after each step that follows the
     last click (the frames the keyframes are drawn from)."""
-    with World(params) as world:
-        frames = click_frames(clicks, fps)
-        plan = dict(zip(frames, clicks))
-        eliminated: list[bool] = []
-        balls = [body._body for body in world.ball_bodies]
-        out_steps: list[int | None] = [None] * len(balls)
-        never_out = list(range(len(balls)))  # balls not yet seen below the screen
-        poses: list[Pose] = []
-        last_click = frames[-1] if frames else -1
-        step_dt, clock, step, solved = 1 / fps, 0.0, 0, False
-        space, space_step = world.space._space, _chipmunk.cpSpaceStep  # see _position
-        while clock < MAX_TIME:
-            click = plan.get(step)
-            if click is not None:
-                eliminated.append(world.eliminate(click.index) is not None)
-            space_step(space, step_dt)
-            step += 1
-            if record_poses and step > last_click:
-                poses.append(world.pose())
-            for k in never_out[:]:
-                if _position(balls[k]).y > SCREEN:
-                    out_steps[k] = step
-                    never_out.remove(k)
-            # solved once every ball is below the screen at the same time (a spring may pull one back up)
-            if not never_out and all(_position(ball).y > SCREEN for ball in balls):
-                solved = True
-                break
-            clock += step_dt
-        return Rollout(
-            solved=solved,
-            steps=step,
-            click_steps=frames[: len(eliminated)],
-            eliminated=eliminated,
-            balls_out=sum(1 for ball in balls if _position(ball).y > SCREEN),
-            ball_out_steps=out_steps,
-            fps=fps,
-            final=poses[-1] if poses else world.pose(),
-            poses=poses,
-        )
+    world = World(params)
+    frames = click_frames(clicks, fps)
+    plan = dict(zip(frames, clicks))
+    eliminated: list[bool] = []
+    balls = [body._body for body in world.ball_bodies]
+    out_steps: list[int | None] = [None] * len(balls)
+    never_out = list(range(len(balls)))  # balls not yet seen below the screen
+    poses: list[Pose] = []
+    last_click = frames[-1] if frames else -1
+    step_dt, clock, step, solved = 1 / fps, 0.0, 0, False
+    space, space_step = world.space._space, _chipmunk.cpSpaceStep  # see _position
+    while clock < MAX_TIME:
+        click = plan.get(step)
+        if click is not None:
+            eliminated.append(world.eliminate(click.index) is not None)
+        space_step(space, step_dt)
+        step += 1
+        if record_poses and step > last_click:
+            poses.append(world.pose())
+        for k in never_out[:]:
+            if _position(balls[k]).y > SCREEN:
+                out_steps[k] = step
+                never_out.remove(k)
+        # solved once every ball is below the screen at the same time (a spring may pull one back up)
+        if not never_out and all(_position(ball).y > SCREEN for ball in balls):
+            solved = True
+            break
+        clock += step_dt
+    return Rollout(
+        solved=solved,
+        steps=step,
+        click_steps=frames[: len(eliminated)],
+        eliminated=eliminated,
+        balls_out=sum(1 for ball in balls if _position(ball).y > SCREEN),
+        ball_out_steps=out_steps,
+        fps=fps,
+        final=poses[-1] if poses else world.pose(),
+        poses=poses,
+    )
