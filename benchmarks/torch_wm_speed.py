@@ -1,12 +1,17 @@
-"""Torch world model on one core: queries per second with and without batching, and the cost of one PUCT decision
+"""Torch world model on one core: queries per second with and without batching, the cost of one PUCT decision
 (S = B = 32, perturbation strategy with J = 12 neighbors) — the shipped checkpoint's architecture, random weights
-(the cost does not depend on them).
+(the cost does not depend on them) — and the torch policy's cost on PHYRE with and without remembered logits.
 
 Workload: the projectile test env (`tests/plugins/icprl-testenv`, task toss-01), whose codec has only 25 actions, so
 a decision's 32 samples and their neighbours are few distinct actions to score (the script prints the world-model
 queries per decision); on an env with a larger action space a decision asks for more and costs more. Baseline for
 the queries/s: the same 256 queries one call each, in the same run. The PUCT decision's cost has no baseline (a cost,
-not a ratio).
+not a ratio). Nothing is remembered in these two (`remember=0`): they measure the network.
+
+Policy: an episode of the shipped `all` checkpoint's torch policy on PHYRE's first test task, 10 attempts from the
+same scene (512 actions ranked per attempt), with the world model's remembered logits (the default) against
+`remember=0` (the baseline, every attempt recomputed), the same attempts in the same run; the script checks that both
+answer the same.
 """
 
 from __future__ import annotations
@@ -26,10 +31,13 @@ from icprl_testenv.env import TossEnv  # noqa: E402
 from icprl_core.agent import Agent  # noqa: E402
 from icprl_core.builtins.mock import MockPolicy  # noqa: E402
 from icprl_core.builtins.scoring import PerturbationStrategy  # noqa: E402
+from icprl_core.env import start  # noqa: E402
 from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, SearchConfig, WorldModelQuery  # noqa: E402
+from icprl_core.plugins import registry  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 from icprl_models_torch import checkpoint  # noqa: E402
 from icprl_models_torch.model import ModelConfig, WorldModelNet  # noqa: E402
+from icprl_models_torch.policy import TorchPolicy  # noqa: E402
 from icprl_models_torch.world_model import TorchWorldModel  # noqa: E402
 
 QUERIES = 256
@@ -39,7 +47,7 @@ def main() -> None:
     torch.set_num_threads(1)
     folder = Path(tempfile.mkdtemp()) / "wm"
     checkpoint.save(WorldModelNet(ModelConfig()), folder, {})
-    wm = TorchWorldModel(model=str(folder))
+    wm = TorchWorldModel(model=str(folder), remember=0)
     env = TossEnv()
     env.reset(options={"task_id": "toss-01"})
     request = DecisionRequest(env="toss", task_id="toss-01", protocol=env.protocol, observation=env.observation,
@@ -69,6 +77,26 @@ def main() -> None:
     per = (time.perf_counter() - started) / decisions
     print(f"one PUCT decision (S = B = 32, J = 12) on the {len(texts)}-action test env: {1e3 * per:.1f} ms, "
           f"world-model queries per decision: {record.attempts[0].search[0]['world_model_queries']}")
+    policy_episode()
+
+
+def policy_episode(attempts: int = 10) -> None:
+    env = registry().make_environment("phyre")
+    task_id = env.task_ids("test")[0]
+    start(env, task_id)
+    requests = [DecisionRequest(env="phyre", task_id=task_id, protocol=env.protocol, observation=env.observation,
+                                attempt=k + 1, seed=k, codec=env.codec) for k in range(attempts)]
+    seconds, answers = {}, {}
+    for label, remember in (("recomputed (baseline)", 0), ("remembered", None)):
+        policy = TorchPolicy(**({} if remember is None else {"remember": remember}))
+        started = time.perf_counter()
+        answers[label] = [policy.propose([request], 1)[0] for request in requests]
+        seconds[label] = time.perf_counter() - started
+    assert answers["remembered"] == answers["recomputed (baseline)"]
+    print(f"torch policy, PHYRE {task_id}, {attempts} attempts from one scene (512 actions ranked each):")
+    for label, s in seconds.items():
+        print(f"  {label:22s} {s:.2f} s")
+    print(f"  remembered logits: {seconds['recomputed (baseline)'] / seconds['remembered']:.1f}x faster, same answers")
 
 
 if __name__ == "__main__":

@@ -8,7 +8,8 @@ torch world model's format: `model=all` by default, or a folder); the n answers 
 softmax(s / temperature) (temperature 0: the best, n times), so a PUCT search's prior is the policy's preference.
 Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates within the codec's ε of an earlier failed
 attempt are dropped first: the policy does not repeat what the history says failed. The draws use the decision's own
-seed, so answers do not depend on the batch.
+seed, so answers do not depend on the batch. Scores come from the world model's remembered logits where it has seen
+the scene (`remember`), so an attempt that restarts from it costs no network pass.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import torch
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, InvalidAction
 from icprl_models_torch.model import expected_p
-from icprl_models_torch.world_model import TorchWorldModel, bin_logits
+from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel
 
 DEFAULT_MODEL = "all"
 
@@ -30,14 +31,14 @@ class TorchPolicy:
     uses_images = True
 
     def __init__(self, model: str | None = None, candidates: int = 2048, temperature: float = 0.3,
-                 device: str = "cpu", threads: int | None = None) -> None:
+                 device: str = "cpu", threads: int | None = None, remember: int = REMEMBERED) -> None:
         candidates, temperature = int(candidates), float(temperature)
         if candidates < 1:
             raise ValueError(f"candidates must be at least 1, got {candidates}")
         if temperature < 0:
             raise ValueError(f"temperature must be non-negative, got {temperature}")
         self.candidates, self.temperature = candidates, temperature
-        self.ranker = TorchWorldModel(model or DEFAULT_MODEL, device=device, threads=threads)  # its network ranks
+        self.ranker = TorchWorldModel(model or DEFAULT_MODEL, device=device, threads=threads, remember=remember)
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
         rngs = [np.random.default_rng(request.seed) for request in requests]
@@ -64,7 +65,7 @@ class TorchPolicy:
     @torch.no_grad()
     def scores(self, pairs: list[tuple[DecisionRequest, str]]) -> np.ndarray:
         """s = logit p̂ of each (decision, action text) pair."""
-        p = expected_p(bin_logits(self.ranker.net, pairs, self.ranker.device)).clamp(1e-6, 1 - 1e-6)
+        p = expected_p(self.ranker.logits(pairs)).clamp(1e-6, 1 - 1e-6)
         return torch.log(p / (1 - p)).cpu().numpy().astype(np.float64)
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 import re
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import numpy as np
@@ -15,6 +17,7 @@ from icprl_models_torch.model import WorldModelNet, encode_images, encode_text, 
 
 DECIMAL = re.compile(r"\d+\.\d+")
 CHUNK = 256  # pairs per pass: on the 2-core machine 4,096 pairs took 1.2 s in chunks of 256, 3.9 s in one pass
+REMEMBERED = 65_536  # (observation, action) logits a TorchWorldModel keeps by default, least recently asked dropped
 
 
 def query_text(env: str, action_text: str, decimals: dict[str, int] | None = None) -> str:
@@ -29,28 +32,67 @@ def query_text(env: str, action_text: str, decimals: dict[str, int] | None = Non
 
 
 class TorchWorldModel:
-    """Loads a checkpoint (`model=NAME` of a shipped one, `all` say, or `model=PATH`; default: `phyre-iphyre`)."""
+    """Loads a checkpoint (`model=NAME` of a shipped one, `all` say, or `model=PATH`; default: `phyre-iphyre`);
+    remembers the logits of up to `remember` (observation, action) pairs (0: none)."""
 
     uses_images = True
 
-    def __init__(self, model: str | None = None, device: str = "cpu", threads: int | None = None) -> None:
+    def __init__(self, model: str | None = None, device: str = "cpu", threads: int | None = None,
+                 remember: int = REMEMBERED) -> None:
+        self.remember = int(remember)
+        if self.remember < 0:
+            raise ValueError(f"remember must be non-negative, got {self.remember}")
         if threads:
             torch.set_num_threads(int(threads))
         self.path = checkpoint.resolve(model or None)
         self.net, self.meta = checkpoint.load(self.path)
         self.device = torch.device(device)
         self.net.to(self.device)
+        self.remembered: OrderedDict[bytes, dict[str, torch.Tensor]] = OrderedDict()
+
+    @torch.no_grad()
+    def logits(self, pairs: Sequence[tuple[DecisionRequest, str]]) -> torch.Tensor:
+        """`bin_logits` of the pairs, remembered per observation: where attempts restart from one scene (PHYRE,
+        I-PHYRE) the policy ranks the same actions, and a search asks about the same candidates, at every attempt."""
+        seen = {id(request.observation): request for request, _ in pairs}  # hash each observation once
+        digests = {ident: observation_key(request) for ident, request in seen.items()}
+        keys = [digests[id(request.observation)] for request, _ in pairs]
+        missing: dict[tuple[bytes, str], tuple[DecisionRequest, str]] = {}
+        for key, (request, text) in zip(keys, pairs):
+            if text not in self.remembered.get(key, {}):
+                missing[key, text] = (request, text)
+        if missing:
+            fresh = bin_logits(self.net, list(missing.values()), self.device)
+            for (key, text), row in zip(missing, fresh):
+                self.remembered.setdefault(key, {})[text] = row
+        out = torch.stack([self.remembered[key][text] for key, (_, text) in zip(keys, pairs)])
+        for key in dict.fromkeys(keys):
+            self.remembered.move_to_end(key)
+        held = sum(map(len, self.remembered.values()))
+        while held > self.remember and self.remembered:
+            held -= len(self.remembered.popitem(last=False)[1])
+        return out
 
     @torch.no_grad()
     def predict(self, queries: Sequence[WorldModelQuery]) -> list[Prediction]:
         if not queries:
             return []
-        logits = bin_logits(self.net, [(q.request, q.action_text) for q in queries], self.device)
+        logits = self.logits([(q.request, q.action_text) for q in queries])
         temperatures = torch.tensor([q.temperature for q in queries], dtype=torch.float32, device=self.device)
         uniforms = torch.tensor([np.random.default_rng(q.seed).random() for q in queries], dtype=torch.float32,
                                 device=self.device)
         p = sample_p(logits, temperatures, uniforms).clamp(0.0, 1.0).cpu().tolist()
         return [Prediction(p_succ=v, text=f"predicted success probability {v:.2f}") for v in p]
+
+
+def observation_key(request: DecisionRequest) -> bytes:
+    """What the network reads of a decision besides the action: the env, the annotated image and the text state."""
+    o = request.observation
+    digest = hashlib.blake2b(request.env.encode(), digest_size=16)
+    digest.update(str(o.annotated.shape).encode())
+    digest.update(np.ascontiguousarray(o.annotated).tobytes())
+    digest.update(o.text.encode())
+    return digest.digest()
 
 
 @torch.no_grad()

@@ -93,8 +93,27 @@ def test_a_query_answer_does_not_depend_on_its_batch(trained):
     obs = Observation(image=dot_image(2), annotated=dot_image(2), text="")
     batch = [query(None, f"Cell: {c}", 0.7, seed=c, observation=obs) for c in range(1, 5)]
     together = [p.p_succ for p in wm.predict(batch)]
-    alone = [wm.predict([q])[0].p_succ for q in batch]
+    alone = [TorchWorldModel(model=str(trained[0])).predict([q])[0].p_succ for q in batch]  # nothing remembered
     assert together == pytest.approx(alone, abs=1e-5)
+
+
+def test_an_observation_s_answers_are_remembered_not_recomputed(trained, monkeypatch):
+    wm = TorchWorldModel(model=str(trained[0]))
+    scenes = [Observation(image=dot_image(c), annotated=dot_image(c), text="") for c in range(GRID * GRID)]
+    first = wm.predict([query(None, "Cell: 1", observation=scenes[0]), query(None, "Cell: 3", observation=scenes[0])])
+    passes = []
+    score = wm.net.score
+    monkeypatch.setattr(wm.net, "score", lambda *a: passes.append(len(a[1])) or score(*a))
+    again = Observation(image=dot_image(0), annotated=dot_image(0), text="")  # the same scene, a new object
+    assert wm.predict([query(None, "Cell: 3", observation=again), query(None, "Cell: 1", observation=again)]) == \
+        first[::-1]
+    assert passes == []
+    wm.predict([query(None, "Cell: 1", observation=scenes[1]), query(None, "Cell: 1", observation=again),
+                query(None, "Cell: 2", observation=again)])
+    assert passes == [2]  # only what was not asked before: the other scene's action and the new action
+    wm.remember = 4
+    wm.predict([query(None, "Cell: 4", observation=scenes[2])])  # 5 held: the least recently asked scene goes
+    assert [len(answers) for answers in wm.remembered.values()] == [3, 1]
 
 
 def test_sampling_follows_the_tempered_distribution():
