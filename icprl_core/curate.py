@@ -82,7 +82,7 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]", "_", name)
 
 
-def _simulate(env: Any, task_id: str, text: str) -> dict[str, Any]:
+def simulate_label(env: Any, task_id: str, text: str) -> dict[str, Any]:
     """The info of the action's step from the task's initial state, `solved` set by the label (module docstring)."""
     start(env, task_id)
     _, terminated, truncated, info = act(env, text)
@@ -101,13 +101,13 @@ def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator) 
     plays = env.solutions(task_id)
     alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: a one-step one by itself
     longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
-    found = list(dict.fromkeys(alone + [text for text in longer if _simulate(env, task_id, text)["solved"]]))
+    found = list(dict.fromkeys(alone + [text for text in longer if simulate_label(env, task_id, text)["solved"]]))
     if not found:
         space = env.codec.actions() if hasattr(env.codec, "actions") else None
         if space is None or len(space) > MAX_ENUMERATION:
             space = [env.codec.sample(rng) for _ in range(MAX_SOLVING_TRIES)]
         texts = dict.fromkeys(env.codec.format(a) for a in space)
-        found = [text for text in texts if _simulate(env, task_id, text)["solved"]]
+        found = [text for text in texts if simulate_label(env, task_id, text)["solved"]]
     if len(found) > cap:
         found = [found[i] for i in sorted(rng.choice(len(found), cap, replace=False))]
     return found
@@ -127,7 +127,7 @@ def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Ge
         if any(codec.distance(candidate, other) < codec.epsilon for other in kept):
             continue
         text = codec.format(candidate)
-        solved = _simulate(env, task_id, text)["solved"]
+        solved = simulate_label(env, task_id, text)["solved"]
         start(env, task_id)
         if not solved:
             failures.append(text)
@@ -159,7 +159,7 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str) -> tuple[list
     env.record_keyframes = config.frames
     examples = []
     for i, text in enumerate(solutions + failures):
-        info = _simulate(env, task_id, text)
+        info = simulate_label(env, task_id, text)
         frames = []
         for k, frame in enumerate(info["keyframes"]):
             path = str(folder / f"{i:03d}_k{k + 1}.png")
