@@ -9,6 +9,7 @@ import torch
 from PIL import Image
 
 from icprl_core.models import BenchmarkProtocol, DecisionRequest, Observation, PromptPieces, WorldModelQuery
+from icprl_core.plugins import RegistryError, registry
 from icprl_models_torch import checkpoint
 from icprl_models_torch.model import ModelConfig, WorldModelNet, expected_p, sample_p
 from icprl_models_torch.train import auroc, train_world_model
@@ -221,6 +222,11 @@ def test_an_unknown_checkpoint_name_says_which_names_are_shipped(tmp_path):
         TorchWorldModel(model="nope")
     checkpoint.save(WorldModelNet(ModelConfig(channels=8)), tmp_path / "all", {})
     assert TorchWorldModel(model=str(tmp_path / "all")).path == tmp_path / "all"  # a path is a path
+
+
+def test_a_negative_remember_is_one_line_from_the_registry():
+    with pytest.raises(RegistryError, match=r"^world model .torch.: .*remember must be non-negative, got -1"):
+        registry().build("world_models", "torch", remember=-1)
 
 
 def test_action_decimals_round_only_the_named_envs_numbers():
