@@ -10,7 +10,7 @@ per task (what ranking within a task needs; a constant score gives 0.500), the s
 candidate solves, and its baseline from the same candidates: the share of them that solve (what a candidate drawn
 at random scores, the policy's answer with no network).
 
-    python benchmarks/torch_wm_candidates.py [--env iphyre ...] [--tasks 20] [--candidates 128] [--model all]
+    python benchmarks/torch_wm_candidates.py [--env iphyre ...] [--tasks 40] [--candidates 128] [--model all]
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def measure(policy: TorchPolicy, name: str, tasks: int, candidates: int) -> dict
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", action="append", default=None, help=f"repeatable; default: {', '.join(ENVS)}")
-    parser.add_argument("--tasks", type=int, default=20)
+    parser.add_argument("--tasks", type=int, default=40)
     parser.add_argument("--candidates", type=int, default=128)
     parser.add_argument("--model", default="all")
     args = parser.parse_args()

@@ -38,7 +38,7 @@ from icprl_core.runner import drive, play_episode  # noqa: E402
 from icprl_models_torch import checkpoint  # noqa: E402
 from icprl_models_torch.model import ModelConfig, WorldModelNet  # noqa: E402
 from icprl_models_torch.policy import TorchPolicy  # noqa: E402
-from icprl_models_torch.world_model import TorchWorldModel  # noqa: E402
+from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel  # noqa: E402
 
 QUERIES = 256
 
@@ -87,8 +87,8 @@ def policy_episode(attempts: int = 10) -> None:
     requests = [DecisionRequest(env="phyre", task_id=task_id, protocol=env.protocol, observation=env.observation,
                                 attempt=k + 1, seed=k, codec=env.codec) for k in range(attempts)]
     seconds, answers = {}, {}
-    for label, remember in (("recomputed (baseline)", 0), ("remembered", None)):
-        policy = TorchPolicy(**({} if remember is None else {"remember": remember}))
+    for label, remember in (("recomputed (baseline)", 0), ("remembered", REMEMBERED)):
+        policy = TorchPolicy(remember=remember)
         started = time.perf_counter()
         answers[label] = [policy.propose([request], 1)[0] for request in requests]
         seconds[label] = time.perf_counter() - started
