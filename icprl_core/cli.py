@@ -294,6 +294,11 @@ def report(dirs, out, group_by) -> None:
 @click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split per env.")
 @click.option("--cap", type=click.IntRange(min=1), default=default(CurateConfig, "cap"), show_default=True,
               help="Most solving actions per task.")
+@click.option("--solving", type=click.Choice(["recorded", "sampled"]), default=default(CurateConfig, "solving"),
+              show_default=True, help="Solving actions from the recorded plays first (the paper's), or uniform samples "
+              "only, drawn as the failures are.")
+@click.option("--samples", type=click.IntRange(min=1), default=None,
+              help="Uniform samples tried per task for each label (default 400 solving, 200 failing).")
 @click.option("--seed", type=int, default=default(CurateConfig, "seed"), show_default=True)
 @click.option("--annotator", default=default(CurateConfig, "annotator"), show_default=True)
 @click.option("--no-frames", is_flag=True, help="Keep no post-action keyframes (the paper's 'w/o 5 Frames' ablation).")
@@ -303,16 +308,17 @@ def report(dirs, out, group_by) -> None:
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 @click.option("--out", type=click.Path(path_type=Path), required=True)
 @click.option("--resume", is_flag=True, help="Continue the dataset in --out (same configuration), skipping finished tasks.")
-def curate(envs, split, tasks, cap, seed, annotator, no_frames, workers, executor, executor_opts, env_opts, out,
-           resume) -> None:
+def curate(envs, split, tasks, cap, solving, samples, seed, annotator, no_frames, workers, executor, executor_opts,
+           env_opts, out, resume) -> None:
     """Curate a balanced world-model dataset (solving and diverse failing actions, keyframes, annotations)."""
     from rich.console import Console
     from rich.progress import Progress
 
     from icprl_core.curate import curate as run_curate
 
-    config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, seed=seed, annotator=annotator,
-                          frames=not no_frames, env_options=env_options(env_opts, list(envs)))
+    config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, solving=solving, samples=samples,
+                          seed=seed, annotator=annotator, frames=not no_frames,
+                          env_options=env_options(env_opts, list(envs)))
     progress = Progress(console=Console(stderr=True))
     bar = progress.add_task("curating", total=None)
 

@@ -3,8 +3,11 @@
 Per task: S = the solving actions (the first actions of the env's recorded solving plays that solve by the label
 below, then every action of the discretized space that does, or as many uniform samples where the space has no
 enumeration), capped; F = as many failing actions, each sampled uniformly and kept only when its distance to every
-chosen action is ≥ ε; each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept, and
-an annotator writes its text (grounding, chain reaction, label).
+chosen action is ≥ ε. With `solving="sampled"` S skips the recorded plays (the solving actions of the enumeration
+or of the uniform samples), so that both labels come from one distribution, the one a ranking policy's candidates
+come from: recorded solutions have a form of their own (I-PHYRE's leave blocks unclicked, uniform samples almost
+never do). Each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept, and an
+annotator writes its text (grounding, chain reaction, label).
 
 The label of an action is the outcome of the attempt it begins when the action is kept: in a multi-step env
 (Kinetix, Angry Birds, Cut the Rope) every remaining step of the attempt repeats it (Kinetix holds the controls, Angry
@@ -31,7 +34,7 @@ import json
 import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from PIL import Image
@@ -57,6 +60,10 @@ class CurateConfig(BaseModel):
     split: str = "train"
     tasks: int | None = Field(default=None, ge=1)
     cap: int = Field(default=16, ge=1, description="at most this many solving actions per task (and as many failures)")
+    solving: Literal["recorded", "sampled"] = Field(
+        default="recorded", description="solving actions from the recorded plays first (the paper's), or sampled only")
+    samples: int | None = Field(default=None, ge=1, description="uniform samples tried per task for each label "
+                                f"(default {MAX_SOLVING_TRIES} for solving actions, {MAX_FAILURE_TRIES} for failures)")
     seed: int = 0
     annotator: str = "template"
     frames: bool = Field(default=True, description="keep the 5 post-action keyframes (False: the w/o-frames ablation)")
@@ -94,18 +101,22 @@ def simulate_label(env: Any, task_id: str, text: str) -> dict[str, Any]:
     return {**info, "solved": bool(solved)}
 
 
-def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator) -> list[str]:
+def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, sampled: bool = False,
+                    tries: int = MAX_SOLVING_TRIES) -> list[str]:
     """Phase 1: the first actions of the recorded plays that solve by the label, else those of the discretized space
-    (enumerated, or sampled where it has no enumeration); at most `cap`, spread evenly."""
+    (enumerated, or `tries` uniform samples where it has no enumeration); with `sampled`, only the latter; at most
+    `cap`, spread evenly."""
     env.record_keyframes = False
-    plays = env.solutions(task_id)
-    alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: a one-step one by itself
-    longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
-    found = list(dict.fromkeys(alone + [text for text in longer if simulate_label(env, task_id, text)["solved"]]))
+    found = []
+    if not sampled:
+        plays = env.solutions(task_id)
+        alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: a one-step one by itself
+        longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
+        found = list(dict.fromkeys(alone + [text for text in longer if simulate_label(env, task_id, text)["solved"]]))
     if not found:
         space = env.codec.actions() if hasattr(env.codec, "actions") else None
         if space is None or len(space) > MAX_ENUMERATION:
-            space = [env.codec.sample(rng) for _ in range(MAX_SOLVING_TRIES)]
+            space = [env.codec.sample(rng) for _ in range(tries)]
         texts = dict.fromkeys(env.codec.format(a) for a in space)
         found = [text for text in texts if simulate_label(env, task_id, text)["solved"]]
     if len(found) > cap:
@@ -113,14 +124,16 @@ def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator) 
     return found
 
 
-def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Generator) -> list[str]:
-    """Phase 2: |S| failing actions, each at distance ≥ ε from every action chosen so far."""
+def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Generator,
+                    tries: int = MAX_FAILURE_TRIES) -> list[str]:
+    """Phase 2: |S| failing actions among `tries` uniform samples, each at distance ≥ ε from every action chosen so
+    far."""
     env.record_keyframes = False
     start(env, task_id)  # a codec may read the live state (Cut the Rope's ropes): parse and sample at the start
     codec = env.codec
     kept = [codec.parse(t) for t in chosen]
     failures: list[str] = []
-    for _ in range(MAX_FAILURE_TRIES):
+    for _ in range(tries):
         if len(failures) >= len(chosen):
             break
         candidate = codec.sample(rng)
@@ -148,10 +161,11 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str) -> tuple[list
     annotator = registry().build("annotators", config.annotator)
     rng = np.random.default_rng(derive_seed("curate", config.seed, env_name, task_id))
     start(env, task_id)  # some envs fit their codec to the task (the number of blocks, say)
-    solutions = solving_actions(env, task_id, config.cap, rng)
+    solutions = solving_actions(env, task_id, config.cap, rng, sampled=config.solving == "sampled",
+                                tries=config.samples or MAX_SOLVING_TRIES)
     if not solutions:
         return [], {}
-    failures = failing_actions(env, task_id, solutions, rng)
+    failures = failing_actions(env, task_id, solutions, rng, tries=config.samples or MAX_FAILURE_TRIES)
     folder = Path("images") / _safe(env_name) / _safe(task_id)
     start(env, task_id)
     initial = env.observation

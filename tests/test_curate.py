@@ -6,12 +6,14 @@ import sys
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 from icprl_testenv.env import TossCodec
 from installed import each_env, installed
 from venvs import PluginVenv
 
 import icprl_core
-from icprl_core.curate import failing_actions, solving_actions
+from icprl_core.cli import cli
+from icprl_core.curate import failing_actions, simulate_label, solving_actions
 from icprl_core.env import start
 
 
@@ -103,3 +105,23 @@ def test_failing_actions_are_drawn_and_parsed_in_the_tasks_initial_state():
     assert chosen == ["[cut_pin(id=1)]"] and len(failures) == 1
     start(env, task)
     assert [env.codec.format(env.codec.parse(text)) for text in failures] == failures
+
+
+@installed("iphyre")
+def test_sampled_solving_actions_skip_the_recorded_plays_and_reach_the_manifest(tmp_path):
+    env = icprl_core.make("iphyre")
+    task = env.task_ids("train")[0]
+    start(env, task)
+    recorded = {play[0] for play in env.solutions(task)}
+    found = solving_actions(env, task, 8, np.random.default_rng(0), sampled=True, tries=200)
+    assert found and not recorded & set(found)
+    assert all(simulate_label(env, task, text)["solved"] for text in found)
+    out = tmp_path / "data"
+    args = ["curate", "--env", "iphyre", "--tasks", "1", "--cap", "2", "--samples", "100", "--no-frames", "--out", str(out)]
+    assert CliRunner().invoke(cli, [*args, "--solving", "sampled"]).exit_code == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["solving"] == "sampled" and manifest["samples"] == 100
+    examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    assert {e["action_text"] for e in examples if e["label"]}.isdisjoint(recorded)
+    refused = CliRunner().invoke(cli, [*args, "--solving", "recorded", "--resume"])
+    assert refused.exit_code != 0 and "solving changed" in refused.output
