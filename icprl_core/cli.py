@@ -294,9 +294,10 @@ def report(dirs, out, group_by) -> None:
 @click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split per env.")
 @click.option("--cap", type=click.IntRange(min=1), default=default(CurateConfig, "cap"), show_default=True,
               help="Most solving actions per task.")
-@click.option("--solving", type=click.Choice(["recorded", "sampled"]), default=default(CurateConfig, "solving"),
-              show_default=True, help="Solving actions from the recorded plays first (the paper's), or uniform samples "
-              "only, drawn as the failures are.")
+@click.option("--solving", type=click.Choice(["recorded", "sampled"]), metavar="KIND",
+              default=default(CurateConfig, "solving"), show_default=True,
+              help="recorded: solving actions from the recorded plays first (the paper's); sampled: from the "
+              "enumeration or uniform samples only, drawn as the failures are.")
 @click.option("--samples", type=click.IntRange(min=1), default=None,
               help="Uniform samples tried per task for each label (default 400 solving, 200 failing).")
 @click.option("--seed", type=int, default=default(CurateConfig, "seed"), show_default=True)
