@@ -147,7 +147,9 @@ class Registry:
         except KeyError:
             self.check_lazy()
             choices = ", ".join(self.names(kind)) or "none installed"
-            raise RegistryError(f"unknown {SINGULAR[kind]} {name!r}; choose from: {choices}") from None
+            broken = "; ".join(f"{b.name} ({b.distribution} {b.version}): {b.error}" for b in self.broken)
+            failed = f" (installed plugins that failed to load: {broken})" if broken else ""
+            raise RegistryError(f"unknown {SINGULAR[kind]} {name!r}; choose from: {choices}{failed}") from None
 
     def build(self, kind: str, name: str, **options: Any) -> Any:
         component = self.get(kind, name)

@@ -28,7 +28,7 @@ def test_a_plugin_appears_after_install_and_is_gone_after_uninstall(fresh_venv: 
     assert "toss" not in names(listing, "environments") and "optimist" not in names(listing, "scoring_strategies")
 
 
-def test_a_broken_plugin_is_listed_with_its_error_and_the_others_still_run(fresh_venv: PluginVenv, tmp_path):
+def test_a_broken_plugin_is_listed_with_its_error_named_by_an_unknown_name_and_the_others_still_run(fresh_venv: PluginVenv, tmp_path):
     fresh_venv.install("icprl-testenv")
     fresh_venv.install("icprl-broken")
     listing = fresh_venv.listing()
@@ -38,6 +38,9 @@ def test_a_broken_plugin_is_listed_with_its_error_and_the_others_still_run(fresh
     assert "toss: S.R.@1" in result.stdout
     text = fresh_venv.icprl("list").stdout
     assert "broken plugins:" in text and "broken on purpose" in text
+    unknown = fresh_venv.icprl("bench", "--env", "its-env", "--tasks", "1", "--out", str(tmp_path / "other"))
+    assert unknown.returncode != 0  # the env a user asks for may be the broken plugin's: the line says why it is gone
+    assert "unknown environment 'its-env'" in unknown.stderr and "failed to load: broken (icprl-broken" in unknown.stderr
 
 
 def test_disable_plugins_blocks_them_by_name(plugin_venv: PluginVenv):
