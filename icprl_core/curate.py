@@ -7,7 +7,9 @@ chosen action is ≥ ε. With `solving="sampled"` S skips the recorded plays (th
 or of the uniform samples), so that both labels come from one distribution, the one a ranking policy's candidates
 come from: recorded solutions have a form of their own (I-PHYRE's leave blocks unclicked, uniform samples almost
 never do). Each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept, and an
-annotator writes its text (grounding, chain reaction, label).
+annotator writes its text (grounding, chain reaction, label). With `states="solutions"` a multi-step env's task also
+gives examples in every state its recorded solving plays pass through (the state after each proper prefix of a play,
+S and F drawn there as at the start), since the search judges actions in such states too.
 
 The label of an action is the outcome of the attempt it begins when the action is kept: in a multi-step env
 (Kinetix, Angry Birds, Cut the Rope) every remaining step of the attempt repeats it (Kinetix holds the controls, Angry
@@ -20,7 +22,8 @@ Dataset format `icprl-wm-v1` (a folder):
   `--resume` refuses a different one.
 - `examples.jsonl`: one example per line: `id`, `env`, `task_id`, `action_text`, `label` (1 solved, 0 failed),
   `progress`, `events` (the simulator's sentences), `annotation` (the annotator's text), `observation_text`,
-  `initial` and `annotated` (PNG paths of the task's initial images, relative to the folder) and `frames` (the 5
+  `initial` and `annotated` (PNG paths of the decision state's images, relative to the folder), `prefix` (the
+  attempt's actions before the decision; empty: the task's initial state) and `frames` (the 5
   keyframe PNG paths; empty in a dataset curated with `frames: false`, the paper's "w/o 5 Frames" ablation).
 - `done.jsonl`: one line per finished task (`env`, `task_id`, `examples`), what `--resume` skips.
 - `images/<env>/<task>/...png`.
@@ -32,7 +35,7 @@ import functools
 import io
 import json
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, Literal
 
@@ -64,6 +67,9 @@ class CurateConfig(BaseModel):
         default="recorded", description="solving actions from the recorded plays first (the paper's), or sampled only")
     samples: int | None = Field(default=None, ge=1, description="uniform samples tried per task for each label "
                                 f"(default {MAX_SOLVING_TRIES} for solving actions, {MAX_FAILURE_TRIES} for failures)")
+    states: Literal["initial", "solutions"] = Field(
+        default="initial", description="decide in each task's initial state only (the paper's), or also in every "
+        "state a recorded solving play passes through (multi-step envs)")
     seed: int = 0
     annotator: str = "template"
     frames: bool = Field(default=True, description="keep the 5 post-action keyframes (False: the w/o-frames ablation)")
@@ -83,15 +89,30 @@ class Example(BaseModel):
     initial: str
     annotated: str
     frames: list[str]
+    prefix: list[str] = Field(default_factory=list)  # the attempt's actions before this decision (none: the start)
 
 
 def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]", "_", name)
 
 
-def simulate_label(env: Any, task_id: str, text: str) -> dict[str, Any]:
-    """The info of the action's step from the task's initial state, `solved` set by the label (module docstring)."""
+def replay(env: Any, task_id: str, prefix: Sequence[str] = ()) -> bool:
+    """Start the task and take the prefix's actions (no keyframes): the decision state they lead to, deterministic.
+    False where the prefix ended the attempt."""
     start(env, task_id)
+    keep, env.record_keyframes = env.record_keyframes, False
+    live = True
+    for text in prefix:
+        _, terminated, truncated, info = act(env, text)
+        live = not (terminated or truncated or info["solved"])
+    env.record_keyframes = keep
+    return live
+
+
+def simulate_label(env: Any, task_id: str, text: str, prefix: Sequence[str] = ()) -> dict[str, Any]:
+    """The info of the action's step from the state after `prefix` (the task's initial state by default), `solved`
+    set by the label (module docstring)."""
+    replay(env, task_id, prefix)
     _, terminated, truncated, info = act(env, text)
     solved = info["solved"]
     if env.protocol.max_steps_per_attempt > 1:
@@ -102,34 +123,37 @@ def simulate_label(env: Any, task_id: str, text: str) -> dict[str, Any]:
 
 
 def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, sampled: bool = False,
-                    tries: int = MAX_SOLVING_TRIES) -> list[str]:
-    """Phase 1: the first actions of the recorded plays that solve by the label, else those of the discretized space
-    (enumerated, or `tries` uniform samples where it has no enumeration); with `sampled`, only the latter; at most
-    `cap`, spread evenly."""
+                    tries: int = MAX_SOLVING_TRIES, prefix: Sequence[str] = ()) -> list[str]:
+    """Phase 1: the next actions of the recorded plays (those that begin with `prefix`) that solve by the label, else
+    those of the discretized space (enumerated, or `tries` uniform samples where it has no enumeration); with
+    `sampled`, only the latter; at most `cap`, spread evenly."""
     env.record_keyframes = False
     found = []
     if not sampled:
-        plays = env.solutions(task_id)
-        alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: a one-step one by itself
+        n = len(prefix)
+        plays = [play[n:] for play in env.solutions(task_id) if len(play) > n and tuple(play[:n]) == tuple(prefix)]
+        alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: its last step by itself
         longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
-        found = list(dict.fromkeys(alone + [text for text in longer if simulate_label(env, task_id, text)["solved"]]))
+        found = list(dict.fromkeys(
+            alone + [text for text in longer if simulate_label(env, task_id, text, prefix)["solved"]]))
     if not found:
+        replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes)
         space = env.codec.actions() if hasattr(env.codec, "actions") else None
         if space is None or len(space) > MAX_ENUMERATION:
             space = [env.codec.sample(rng) for _ in range(tries)]
         texts = dict.fromkeys(env.codec.format(a) for a in space)
-        found = [text for text in texts if simulate_label(env, task_id, text)["solved"]]
+        found = [text for text in texts if simulate_label(env, task_id, text, prefix)["solved"]]
     if len(found) > cap:
         found = [found[i] for i in sorted(rng.choice(len(found), cap, replace=False))]
     return found
 
 
 def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Generator,
-                    tries: int = MAX_FAILURE_TRIES) -> list[str]:
+                    tries: int = MAX_FAILURE_TRIES, prefix: Sequence[str] = ()) -> list[str]:
     """Phase 2: |S| failing actions among `tries` uniform samples, each at distance ≥ ε from every action chosen so
     far."""
     env.record_keyframes = False
-    start(env, task_id)  # a codec may read the live state (Cut the Rope's ropes): parse and sample at the start
+    replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes): parse and sample there
     codec = env.codec
     kept = [codec.parse(t) for t in chosen]
     failures: list[str] = []
@@ -140,8 +164,8 @@ def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Ge
         if any(codec.distance(candidate, other) < codec.epsilon for other in kept):
             continue
         text = codec.format(candidate)
-        solved = simulate_label(env, task_id, text)["solved"]
-        start(env, task_id)
+        solved = simulate_label(env, task_id, text, prefix)["solved"]
+        replay(env, task_id, prefix)
         if not solved:
             failures.append(text)
             kept.append(candidate)
@@ -161,41 +185,60 @@ def curate_task(config: CurateConfig, env_name: str, task_id: str) -> tuple[list
     annotator = registry().build("annotators", config.annotator)
     rng = np.random.default_rng(derive_seed("curate", config.seed, env_name, task_id))
     start(env, task_id)  # some envs fit their codec to the task (the number of blocks, say)
+    prefixes: list[tuple[str, ...]] = [()]
+    if config.states == "solutions" and env.protocol.max_steps_per_attempt > 1:
+        prefixes += dict.fromkeys(tuple(play[:k]) for play in env.solutions(task_id) for k in range(1, len(play)))
+    examples: list[dict[str, Any]] = []
+    files: dict[str, bytes] = {}
+    for n, prefix in enumerate(prefixes):
+        examples += curate_state(config, env, annotator, rng, env_name, task_id, prefix, n, files)
+    env.close()
+    return examples, files
+
+
+def curate_state(config: CurateConfig, env: Any, annotator: Any, rng: np.random.Generator, env_name: str,
+                 task_id: str, prefix: tuple[str, ...], n: int, files: dict[str, bytes]) -> list[dict[str, Any]]:
+    """The examples of the task's n-th decision state (after `prefix`; none where the prefix already ends the
+    attempt or no action solves from there); its images are added to `files`."""
+    name = f"{env_name}/{task_id}" + (f"/after{n}" if n else "")
+    folder = Path("images") / _safe(env_name) / _safe(task_id) / (f"after{n}" if n else "")
+    if not replay(env, task_id, prefix):
+        return []
     solutions = solving_actions(env, task_id, config.cap, rng, sampled=config.solving == "sampled",
-                                tries=config.samples or MAX_SOLVING_TRIES)
+                                tries=config.samples or MAX_SOLVING_TRIES, prefix=prefix)
     if not solutions:
-        return [], {}
-    failures = failing_actions(env, task_id, solutions, rng, tries=config.samples or MAX_FAILURE_TRIES)
-    folder = Path("images") / _safe(env_name) / _safe(task_id)
-    start(env, task_id)
-    initial = env.observation
-    files = {str(folder / "initial.png"): _png(initial.image), str(folder / "annotated.png"): _png(initial.annotated)}
+        return []
+    failures = failing_actions(env, task_id, solutions, rng, tries=config.samples or MAX_FAILURE_TRIES, prefix=prefix)
+    replay(env, task_id, prefix)
+    state = env.observation
+    files[str(folder / "initial.png")] = _png(state.image)
+    files[str(folder / "annotated.png")] = _png(state.annotated)
     env.record_keyframes = config.frames
     examples = []
     for i, text in enumerate(solutions + failures):
-        info = simulate_label(env, task_id, text)
+        info = simulate_label(env, task_id, text, prefix)
         frames = []
         for k, frame in enumerate(info["keyframes"]):
             path = str(folder / f"{i:03d}_k{k + 1}.png")
             files[path] = _png(frame)
             frames.append(path)
         example = {
-            "id": f"{env_name}/{task_id}/{i}",
+            "id": f"{name}/{i}",
             "env": env_name,
             "task_id": task_id,
             "action_text": info["action_text"],
             "label": int(bool(info["solved"])),
             "progress": float(info["progress"]),
             "events": [str(e) for e in info.get("events", [])],
-            "observation_text": initial.text,
+            "observation_text": state.text,
             "initial": str(folder / "initial.png"),
             "annotated": str(folder / "annotated.png"),
             "frames": frames,
+            "prefix": list(prefix),
         }
         example["annotation"] = annotator.annotate(example)
         examples.append(Example.model_validate(example).model_dump())
-    env.close()
-    return examples, files
+    return examples
 
 
 def curate_batch(config: CurateConfig, jobs: list[tuple[str, str]]) -> list[tuple[str, str, list[dict], dict[str, bytes]]]:

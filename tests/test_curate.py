@@ -13,7 +13,7 @@ from venvs import PluginVenv
 
 import icprl_core
 from icprl_core.cli import cli
-from icprl_core.curate import failing_actions, simulate_label, solving_actions
+from icprl_core.curate import failing_actions, replay, simulate_label, solving_actions
 from icprl_core.env import start
 
 
@@ -125,3 +125,28 @@ def test_sampled_solving_actions_skip_the_recorded_plays_and_reach_the_manifest(
     assert {e["action_text"] for e in examples if e["label"]}.isdisjoint(recorded)
     refused = CliRunner().invoke(cli, [*args, "--solving", "recorded", "--resume"])
     assert refused.exit_code != 0 and "solving changed" in refused.output
+
+
+@installed("kinetix")
+def test_states_along_the_recorded_solutions_give_examples_labelled_from_there(tmp_path):
+    env = icprl_core.make("kinetix")
+    task = env.task_ids("train")[3]
+    start(env, task)
+    prefixes = {tuple(play[:k]) for play in env.solutions(task) for k in range(1, len(play))}
+    out = tmp_path / "data"
+    args = ["curate", "--env", "kinetix", "--split", "train", "--tasks", "4", "--no-frames", "--out", str(out)]
+    assert CliRunner().invoke(cli, [*args, "--states", "solutions"]).exit_code == 0
+    assert json.loads((out / "manifest.json").read_text())["states"] == "solutions"
+    examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    later = [e for e in examples if e["task_id"] == task and e["prefix"]]
+    assert later and {tuple(e["prefix"]) for e in later} <= prefixes
+    first = [e for e in examples if e["task_id"] == task and not e["prefix"]]
+    assert first and len({e["annotated"] for e in first}) == 1
+    initial = (out / first[0]["annotated"]).read_bytes()
+    for e in later:  # the label is the action's, kept, from the state the prefix leads to; so are the images
+        assert simulate_label(env, task, e["action_text"], e["prefix"])["solved"] == bool(e["label"])
+        replay(env, task, e["prefix"])
+        assert e["observation_text"] == env.observation.text
+        assert (out / e["annotated"]).read_bytes() != initial
+    refused = CliRunner().invoke(cli, [*args, "--resume"])
+    assert refused.exit_code != 0 and "states changed" in refused.output

@@ -222,7 +222,7 @@ def from_curated(data: Path, out: Path, cap: int | None = None, envs: Sequence[s
     manifest = json.loads((data / "manifest.json").read_text())
     by_task: dict[tuple[str, str], list[str]] = defaultdict(list)
     for example in load_examples(data):
-        if example.label == 1 and (not envs or example.env in envs):
+        if example.label == 1 and not example.prefix and (not envs or example.env in envs):  # first turns only
             by_task[(example.env, example.task_id)].append(example.action_text)
     chosen = _round_robin(by_task, cap)
     store, made = ImageStore(out), _Envs()

@@ -15,7 +15,7 @@ from icprl_core import hookimpl
 from icprl_core.bench import BenchConfig, run_bench
 from icprl_core.builtins.mock import MockPolicy
 from icprl_core.cli import cli
-from icprl_core.curate import CurateConfig, curate
+from icprl_core.curate import CurateConfig, curate, load_examples
 from icprl_core.models import AgentConfig, SearchConfig
 from icprl_core.plugins import registry
 from icprl_core.prompting import vla_prompt
@@ -204,3 +204,14 @@ def test_both_world_model_trainers_accept_data_curated_without_frames(curated_wi
     result = torch_trainer.train_world_model(curated_without_frames, tmp_path / "torch", epochs=1, channels=8,
                                              text_dim=8, hidden=16)
     assert result["train_examples"] > 0
+
+
+def test_single_set_takes_the_first_decisions_only(tmp_path):
+    pytest.importorskip("icprl_envs_cutrope")
+    data = tmp_path / "curated"
+    curate(CurateConfig(envs=["cutrope"], tasks=8, cap=4, frames=False, states="solutions"), data)
+    examples = load_examples(data)
+    assert any(e.prefix and e.label for e in examples)  # later decisions exist and solve, but are not first turns
+    first = [e for e in examples if e.label and not e.prefix]
+    manifest = from_curated(data, tmp_path / "sft")
+    assert manifest["capped_from"] == len(first) and manifest["mismatched"] == 0

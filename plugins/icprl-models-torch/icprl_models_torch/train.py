@@ -77,20 +77,22 @@ def load_datasets(paths: list[Path]) -> list[Dataset]:
 
 
 class Tensors:
-    """Datasets in memory: one image per task (its annotated initial state), action tokens and labels."""
+    """Datasets in memory: one image per decision state (annotated), action tokens and labels."""
 
     def __init__(self, datasets: list[Dataset], config: ModelConfig) -> None:
-        tasks: dict[tuple[str, str], int] = {}
+        states: dict[Path, int] = {}
         images = []
-        examples = [e for _, part in datasets for e in part]
+        index = []
         for root, part in datasets:
             for e in part:
-                key = (e.env, e.task_id)
-                if key not in tasks:
-                    tasks[key] = len(images)
-                    images.append(np.asarray(Image.open(Path(root) / e.annotated).convert("RGB")))
+                path = Path(root) / e.annotated
+                if path not in states:
+                    states[path] = len(images)
+                    images.append(np.asarray(Image.open(path).convert("RGB")))
+                index.append(states[path])
+        examples = [e for _, part in datasets for e in part]
         self.images = encode_images(images, config.image_size) if images else torch.zeros(0, 3, 1, 1)
-        self.image_index = torch.tensor([tasks[(e.env, e.task_id)] for e in examples], dtype=torch.long)
+        self.image_index = torch.tensor(index, dtype=torch.long)
         self.texts = encode_text([query_text(e.env, e.action_text, config.action_decimals) for e in examples],
                                  config.text_length)
         self.states = (encode_text([e.observation_text for e in examples], config.state_length)

@@ -28,9 +28,10 @@ def dot_image(cell: int) -> np.ndarray:
     return img
 
 
-def write_dataset(folder: Path, tasks: int, seed: int, env: str = "dots") -> Path:
+def write_dataset(folder: Path, tasks: int, seed: int, env: str = "dots", one_task: bool = False) -> Path:
     """An icprl-wm-v1 dataset where an action solves when it names a cell of the dot's row (what succeeds depends on
-    both the scene and the action); task ids are the seed and the task's number, so datasets of two seeds share none."""
+    both the scene and the action); task ids are the seed and the task's number, so datasets of two seeds share none.
+    `one_task`: every scene is a decision state of one task (the seed), as `icprl curate --states solutions` writes."""
     rng = np.random.default_rng(seed)
     (folder / "images").mkdir(parents=True)
     (folder / "manifest.json").write_text(json.dumps({"format": "icprl-wm-v1"}))
@@ -43,7 +44,8 @@ def write_dataset(folder: Path, tasks: int, seed: int, env: str = "dots") -> Pat
         wrong = [c for c in range(GRID * GRID) if c // GRID != row]
         for i, action in enumerate([int(rng.choice(right)), int(rng.choice(wrong))]):
             lines.append(json.dumps({
-                "id": f"{env}/{seed}-{t}/{i}", "env": env, "task_id": f"{seed}-{t}", "action_text": f"Cell: {action + 1}",
+                "id": f"{env}/{seed}-{t}/{i}", "env": env, "task_id": str(seed) if one_task else f"{seed}-{t}",
+                "action_text": f"Cell: {action + 1}",
                 "label": int(action // GRID == row), "progress": 0.0, "events": [], "annotation": "", "observation_text": "",
                 "initial": f"images/{t}.png", "annotated": f"images/{t}.png", "frames": [],
             }))
@@ -75,6 +77,14 @@ def test_training_learns_a_learnable_task_and_saves_safetensors_with_a_card(trai
     assert (folder / "model.safetensors").exists() and "AUROC" in (folder / "model_card.md").read_text()
     meta = json.loads((folder / "config.json").read_text())
     assert meta["figures"]["heldout"]["examples"] == 80
+
+
+def test_each_decision_state_of_a_task_is_seen_with_its_own_image(tmp_path):
+    data = write_dataset(tmp_path / "train", 120, 0, one_task=True)
+    heldout = write_dataset(tmp_path / "heldout", 40, 1, one_task=True)
+    figures = train_world_model(data, tmp_path / "model", epochs=25, lr=3e-3, batch_size=16, seed=0, threads=1,
+                                heldout_data=str(heldout), image_size=32, channels=16, text_dim=32, hidden=64)
+    assert figures["heldout"]["auroc"] > 0.8  # one image per task would leave the row unknowable (AUROC 0.5)
 
 
 def test_greedy_is_deterministic_and_temperature_gives_a_spread(trained, tmp_path):
