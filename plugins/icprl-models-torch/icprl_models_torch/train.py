@@ -239,7 +239,14 @@ def curate_command(out: str, manifest: dict[str, Any]) -> str:
              f"--split {manifest.get('split', 'train')}"]
     if manifest.get("tasks"):
         parts.append(f"--tasks {manifest['tasks']}")
-    parts += [f"--cap {manifest.get('cap', 16)}", f"--seed {manifest.get('seed', 0)}"]
+    parts += [f"--cap {manifest.get('cap', 16)}"]
+    if manifest.get("solving", "recorded") != "recorded":
+        parts.append(f"--solving {manifest['solving']}")
+    if manifest.get("samples"):
+        parts.append(f"--samples {manifest['samples']}")
+    if manifest.get("states", "initial") != "initial":
+        parts.append(f"--states {manifest['states']}")
+    parts.append(f"--seed {manifest.get('seed', 0)}")
     if manifest.get("annotator", "template") != "template":
         parts.append(f"--annotator {manifest['annotator']}")
     if manifest.get("frames") is False:

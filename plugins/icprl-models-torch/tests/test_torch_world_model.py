@@ -12,7 +12,7 @@ from icprl_core.models import BenchmarkProtocol, DecisionRequest, Observation, P
 from icprl_core.plugins import RegistryError, registry
 from icprl_models_torch import checkpoint
 from icprl_models_torch.model import ModelConfig, WorldModelNet, expected_p, sample_p
-from icprl_models_torch.train import auroc, train_world_model
+from icprl_models_torch.train import auroc, curate_command, train_world_model
 from icprl_models_torch.world_model import TorchWorldModel
 
 GRID = 2
@@ -278,3 +278,20 @@ def test_two_checkpoints_of_the_torch_world_model_read_apart_in_the_report(tmp_p
     text = table.read_text()
     assert "| mock | torch (perturbation) |" in text and "| mock | torch[all] (perturbation) |" in text
     assert "| mock + torch (perturbation) | iphyre |" in text and "| mock + torch[all] (perturbation) | iphyre |" in text
+
+
+def test_the_card_s_curate_line_rebuilds_the_dataset_s_configuration(tmp_path):
+    pytest.importorskip("icprl_envs_kinetix")
+    from click.testing import CliRunner
+
+    from icprl_core.cli import cli
+
+    first, again = tmp_path / "first", tmp_path / "again"
+    args = ["--env", "kinetix", "--tasks", "1", "--cap", "2", "--solving", "sampled", "--samples", "50", "--states",
+            "solutions", "--seed", "3", "--no-frames"]
+    assert CliRunner().invoke(cli, ["curate", *args, "--out", str(first)]).exit_code == 0
+    line = curate_command(str(again), json.loads((first / "manifest.json").read_text()))
+    assert line.startswith("icprl curate ")
+    assert CliRunner().invoke(cli, line.split()[1:]).exit_code == 0
+    assert (again / "manifest.json").read_text() == (first / "manifest.json").read_text()
+    assert (again / "examples.jsonl").read_text() == (first / "examples.jsonl").read_text()
