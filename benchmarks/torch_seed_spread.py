@@ -1,0 +1,83 @@
+"""How much of the torch agent's figure is its training seed: a torch world-model checkpoint's own recipe (its data,
+held-out data and train-wm options, read from its config.json) retrained with other seeds, and the torch policy of
+each model on the envs' test splits. The checkpoint itself is the baseline, run in the same invocation.
+
+    python benchmarks/torch_seed_spread.py --root DIR [--model all] [--seeds 1,2] [--envs kinetix,cutrope,iphyre,pooltool]
+                                           [--runs 3] [--workers 2] [--threads 2] [--out DIR]
+
+--root holds the curated datasets under the relative paths the checkpoint names (`wm-train/<env>`, `wm-test/<env>`:
+the folder its card's rebuild lines ran in). Printed: per model (seed) and env S.R.@1 and S.R.@K of the torch policy
+alone, then each env's mean and standard deviation over the retrained seeds beside the checkpoint's figure. Training
+uses --threads (the checkpoint's own may differ; torch's CPU sums then round apart).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+from pathlib import Path
+
+from icprl_core.bench import BenchConfig, run_bench
+from icprl_core.models import AgentConfig
+from icprl_models_torch import checkpoint
+from icprl_models_torch.train import train_world_model
+
+
+def recipe(model: str) -> tuple[Path, dict]:
+    """The checkpoint's folder and what train-wm was given: data paths and options (seed and threads left out)."""
+    path = checkpoint.resolve(model)
+    meta = checkpoint.load(path)[1]
+    options = {k: v for k, v in meta["options"].items() if k not in ("seed", "threads")}
+    return path, {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"], **options}
+
+
+def policy_figures(model: Path, envs: list[str], args: argparse.Namespace, out: Path) -> dict[str, tuple[float, float, int]]:
+    """S.R.@1, S.R.@K and K of the torch policy ranking with `model`, per env."""
+    agent = AgentConfig(policy="torch", policy_options={"model": str(model)})
+    figures = {}
+    for env in envs:
+        config = BenchConfig(envs=[env], split="test", runs=args.runs, workers=args.workers, agent=agent)
+        summary = run_bench(config, out / env)[env]
+        k = max(int(x) for x in summary["success_rate_at"])
+        figures[env] = (summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k)
+    return figures
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--root", type=Path, required=True)
+    parser.add_argument("--model", default="all", help="a shipped checkpoint's name or a checkpoint folder")
+    parser.add_argument("--seeds", default="1,2")
+    parser.add_argument("--envs", default="kinetix,cutrope,iphyre,pooltool")
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=None)
+    args = parser.parse_args()
+    out = args.out or Path(tempfile.mkdtemp(prefix="icprl-seeds-"))
+    envs = [e for e in args.envs.split(",") if e]
+    path, options = recipe(args.model)
+    data = options.pop("data")
+    root = args.root.resolve()
+    options["more_data"] = [str(root / p) for p in options["more_data"]]
+    options["heldout_data"] = ",".join(str(root / p) for p in options["heldout_data"].split(","))
+    models = [("checkpoint", path)]
+    for seed in (int(s) for s in args.seeds.split(",") if s):
+        folder = out / f"seed{seed}"
+        train_world_model(root / data, folder / "model", seed=seed, threads=args.threads, **options)
+        models.append((f"seed {seed}", folder / "model"))
+    rows = [(label, policy_figures(model, envs, args, out / label.replace(" ", "_"))) for label, model in models]
+    print(f"torch policy, test splits, {args.runs} runs; checkpoint {path}, and its recipe retrained from {root}")
+    for label, figures in rows:
+        cells = "   ".join(f"{env} {100 * a:5.2f}/{100 * b:5.2f}%@{k}" for env, (a, b, k) in figures.items())
+        print(f"  {label:<10} {cells}")
+    for env in envs:
+        last = [figures[env][1] for _, figures in rows[1:]]
+        spread = f"{100 * statistics.mean(last):.2f} ± {100 * statistics.stdev(last):.2f}" if len(last) > 1 else "n/a"
+        print(f"  {env}: S.R. at the last attempt, checkpoint {100 * rows[0][1][env][1]:.2f}%, "
+              f"retrained seeds {spread}%")
+
+
+if __name__ == "__main__":
+    main()
