@@ -8,7 +8,7 @@ each model on the envs' test splits. The checkpoint itself is the baseline, run 
 --root holds the curated datasets under the relative paths the checkpoint names (`wm-train/<env>`, `wm-test/<env>`:
 the folder its card's rebuild lines ran in). Printed: per model (seed) and env S.R.@1 and S.R.@K of the torch policy
 alone, then each env's mean and standard deviation over the retrained seeds beside the checkpoint's figure. Training
-uses --threads (the checkpoint's own may differ; torch's CPU sums then round apart).
+uses --threads; the checkpoint's card names the thread count it was trained with.
 """
 
 from __future__ import annotations

@@ -101,12 +101,14 @@ def replay(env: Any, task_id: str, prefix: Sequence[str] = ()) -> bool:
     False where the prefix ended the attempt."""
     start(env, task_id)
     keep, env.record_keyframes = env.record_keyframes, False
-    live = True
-    for text in prefix:
-        _, terminated, truncated, info = act(env, text)
-        live = not (terminated or truncated or info["solved"])
-    env.record_keyframes = keep
-    return live
+    try:
+        for text in prefix:
+            _, terminated, truncated, info = act(env, text)
+            if terminated or truncated or info["solved"]:  # a play that solves before its end: no state after this
+                return False
+        return True
+    finally:
+        env.record_keyframes = keep
 
 
 def simulate_label(env: Any, task_id: str, text: str, prefix: Sequence[str] = ()) -> dict[str, Any]:

@@ -150,3 +150,12 @@ def test_states_along_the_recorded_solutions_give_examples_labelled_from_there(t
         assert (out / e["annotated"]).read_bytes() != initial
     refused = CliRunner().invoke(cli, [*args, "--resume"])
     assert refused.exit_code != 0 and "states changed" in refused.output
+
+
+@installed("cutrope")
+def test_a_prefix_that_ends_the_attempt_leaves_no_decision_state():
+    env = icprl_core.make("cutrope")
+    task = "box3-02"
+    solving = solving_actions(env, task, 1, np.random.default_rng(0))
+    assert replay(env, task, []) and replay(env, task, solving)
+    assert not replay(env, task, solving * 3)  # solved at the second step: the third is never taken, nor refused
