@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 
 from icprl_core.bench import BenchConfig, run_bench
+from icprl_core.metrics import last_attempt
 from icprl_core.models import AgentConfig, SearchConfig
 from icprl_core.paper import TABLE3
 from icprl_core.report import merge_report
@@ -75,7 +76,7 @@ def main() -> None:
         config = BenchConfig(envs=[args.env], split=args.split, tasks=args.tasks, runs=args.runs,
                              workers=args.workers, agent=agent_config)
         summary = run_bench(config, out / label, resume=args.resume)[args.env]
-        k = max(int(x) for x in summary["success_rate_at"])
+        k = last_attempt(summary["success_rate_at"])
         rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, summary))
         dirs.append(out / label)
     base1, basek = rows[0][1], rows[0][2]

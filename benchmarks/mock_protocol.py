@@ -19,6 +19,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from icprl_core.metrics import last_attempt
 from icprl_core.report import PAPER_MOCK
 
 # The paper's MOCK row (Table 3) per env: S.R. at attempt 1 and at the env's last attempt, in percent.
@@ -107,7 +108,7 @@ def main() -> None:
             walls[label] += results[label][0]
         wall, summary, out = results["this checkout"]
         rates, stds = summary["success_rate_at"], summary.get("success_rate_at_std") or {}
-        k = str(max(int(x) for x in rates))
+        k = str(last_attempt(rates))
 
         def rate(at: str) -> str:
             std = stds.get(at)

@@ -19,6 +19,7 @@ import tempfile
 from pathlib import Path
 
 from icprl_core.bench import BenchConfig, run_bench
+from icprl_core.metrics import last_attempt
 from icprl_core.models import AgentConfig
 from icprl_models_torch import checkpoint
 from icprl_models_torch.train import train_world_model
@@ -39,7 +40,7 @@ def policy_figures(model: Path, envs: list[str], args: argparse.Namespace, out: 
     for env in envs:
         config = BenchConfig(envs=[env], split="test", runs=args.runs, workers=args.workers, agent=agent)
         summary = run_bench(config, out / env)[env]
-        k = max(int(x) for x in summary["success_rate_at"])
+        k = last_attempt(summary["success_rate_at"])
         figures[env] = (summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k)
     return figures
 

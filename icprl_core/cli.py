@@ -5,12 +5,13 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import click
 
 from icprl_core.bench import BenchConfig, BenchError, default_out, run_bench
 from icprl_core.curate import CurateConfig
+from icprl_core.metrics import last_attempt
 from icprl_core.models import AgentConfig, SearchConfig, Usage, total_usage
 from icprl_core.plugins import KINDS, RegistryError, registry
 from icprl_core.protocols import ExecutorError
@@ -21,6 +22,11 @@ DEFAULT_TASKS = 10  # the no-option default: a short, honest pass over every ins
 def default(model: type, field: str) -> Any:
     """A configuration's default, declared once in its pydantic model (`--help` shows it)."""
     return model.model_fields[field].get_default(call_default_factory=True)
+
+
+def choices(model: type, field: str) -> click.Choice:
+    """A configuration's `Literal` values as the option's choices, declared once in its pydantic model."""
+    return click.Choice(list(get_args(model.model_fields[field].annotation)))
 
 
 def parse_assignments(values: tuple[str, ...], what: str) -> dict[str, Any]:
@@ -209,7 +215,7 @@ def bench(**o: Any) -> None:
     except (BenchError, RegistryError, ExecutorError) as exc:
         raise click.ClickException(str(exc)) from None
     for env, s in summary.items():
-        k = max(int(x) for x in s["success_rate_at"])
+        k = last_attempt(s["success_rate_at"])
         errors = f", {s['errors']} episodes failed with errors" if s.get("errors") else ""
         rates = f"S.R.@1 {100 * s['success_rate_at']['1']:.2f}%"
         if k > 1:
@@ -294,13 +300,13 @@ def report(dirs, out, group_by) -> None:
 @click.option("--tasks", type=click.IntRange(min=1), default=None, help="First N tasks of the split per env.")
 @click.option("--cap", type=click.IntRange(min=1), default=default(CurateConfig, "cap"), show_default=True,
               help="Most solving actions per task.")
-@click.option("--solving", type=click.Choice(["recorded", "sampled"]), metavar="KIND",
+@click.option("--solving", type=choices(CurateConfig, "solving"), metavar="KIND",
               default=default(CurateConfig, "solving"), show_default=True,
               help="recorded: solving actions from the recorded plays first (the paper's); sampled: from the "
               "enumeration or uniform samples only, drawn as the failures are.")
 @click.option("--samples", type=click.IntRange(min=1), default=None,
               help="Uniform samples tried per task for each label (default 400 solving, 200 failing).")
-@click.option("--states", type=click.Choice(["initial", "solutions"]), metavar="KIND",
+@click.option("--states", type=choices(CurateConfig, "states"), metavar="KIND",
               default=default(CurateConfig, "states"), show_default=True,
               help="initial: decide in each task's initial state (the paper's); solutions: also in every state a "
               "recorded solving play of a multi-step env passes through.")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from pydantic import BaseModel, Field
@@ -46,6 +46,11 @@ def success_rate_at(records: Sequence[Any], max_attempts: int) -> list[float]:
     if not records:
         return [0.0] * max_attempts
     return [sum(1 for r in records if r.solved and r.attempts_used <= k) / len(records) for k in range(1, max_attempts + 1)]
+
+
+def last_attempt(rates: Mapping[str, float]) -> int:
+    """K, the last attempt a summary's `success_rate_at` (keyed "1".."K") reports."""
+    return max(int(k) for k in rates)
 
 
 def auccess(rates: Sequence[float]) -> float:

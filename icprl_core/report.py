@@ -10,7 +10,7 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from icprl_core.metrics import EnvSummary, summarize_env
+from icprl_core.metrics import EnvSummary, last_attempt, summarize_env
 from icprl_core.models import Usage
 from icprl_core.paper import COLUMNS, METRIC, PAPER_MOCK, TABLE3
 from icprl_core.results import EPISODES, ResultsFile, atomic_write
@@ -232,7 +232,7 @@ def group_table(directories: list[Path], runs: list[dict[str, Any]], pattern: st
         for (env, group), records in sorted(groups.items()):
             s = summarize_env(records).model_dump()
             s["models"] = summary.get(env, {}).get("models", {})
-            k = max(int(x) for x in s["success_rate_at"])
+            k = last_attempt(s["success_rate_at"])
             lines.append(f"| {agent_label(s)} | {env} | {group} | {len(records)} | {_cell(s, 1)} | "
                          f"{_cell(s, k) if k > 1 else '–'} |")
     return "\n".join(lines) + "\n"
