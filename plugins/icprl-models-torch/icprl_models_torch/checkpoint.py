@@ -13,7 +13,7 @@ from typing import Any
 
 from safetensors.torch import load_file, save_file
 
-from icprl_models_torch.model import ModelConfig, WorldModelNet
+from icprl_models_torch.model import Ensemble, ModelConfig, WorldModelNet, build
 
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
@@ -42,19 +42,19 @@ def resolve(model: str | Path | None) -> Path:
     return Path(model)
 
 
-def save(net: WorldModelNet, folder: Path, meta: dict[str, Any]) -> None:
+def save(net: WorldModelNet | Ensemble, folder: Path, meta: dict[str, Any]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(folder / WEIGHTS))
     (folder / CONFIG).write_text(json.dumps({"model": net.config.model_dump(), **meta}, indent=2) + "\n")
 
 
-def load(folder: Path) -> tuple[WorldModelNet, dict[str, Any]]:
+def load(folder: Path) -> tuple[WorldModelNet | Ensemble, dict[str, Any]]:
     folder = Path(folder)
     if not (folder / WEIGHTS).exists() or not (folder / CONFIG).exists():
         raise FileNotFoundError(f"{folder}: not a torch world-model checkpoint (needs {CONFIG} and {WEIGHTS}; "
                                 f"shipped by name: {', '.join(shipped_names())})")
     meta = json.loads((folder / CONFIG).read_text())
-    net = WorldModelNet(ModelConfig.model_validate(meta.get("model", {})))
+    net = build(ModelConfig.model_validate(meta.get("model", {})))
     net.load_state_dict(load_file(str(folder / WEIGHTS)))
     net.eval()
     return net, meta

@@ -3,6 +3,7 @@ over p_succ bins. With `state_length > 0` it also reads the observation's short 
 sentences: which pins hold the candy, the bird on the slingshot, the balls' positions) through a second byte encoder
 whose features join the action's; 0 (the default, and the paper-setup checkpoint) reads the image and action only.
 `action_decimals` rounds the numbers of an env's action text before the network reads them (world_model.query_text).
+`members > 1` makes the checkpoint an ensemble (`Ensemble`): that many networks trained alike from consecutive seeds.
 
 The head mirrors how the paper's VLM world model reports p_succ: as a value it writes ("0.7"), sampled from a
 distribution over such values. Here that distribution is explicit: logits over the bins 0.0, 0.1, ..., 1.0.
@@ -12,6 +13,8 @@ distribution over such values. Here that distribution is explicit: logits over t
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import torch
@@ -31,6 +34,7 @@ class ModelConfig(BaseModel):
     dropout: float = 0.1
     state_length: int = 0
     action_decimals: dict[str, int] = Field(default_factory=dict)
+    members: int = Field(default=1, ge=1)
 
 
 def encode_text(texts: list[str], length: int) -> torch.Tensor:
@@ -125,6 +129,39 @@ class WorldModelNet(nn.Module):
     def forward(self, images: torch.Tensor, texts: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
         state = self.read_state(states) if self.config.state_length and states is not None else None
         return self.score(self.encode_image(images), texts, state)
+
+
+class Ensemble(nn.Module):
+    """`config.members` networks of one config, trained alike from seeds s, s + 1, ... (train.py): the p_succ bins
+    are the members' mean distribution, a mixture. A single seed's ranking moves the torch agent's figures by as much
+    as the margins it is judged on (benchmarks/torch_seed_spread.py); the mixture's does less, and a bin sampled from
+    it (temperature > 0) also spreads where the members disagree, which the lcb strategy reads as uncertainty."""
+
+    def __init__(self, config: ModelConfig, nets: list[WorldModelNet] | None = None) -> None:
+        super().__init__()
+        self.config = config
+        self.members = nn.ModuleList(nets or [WorldModelNet(config) for _ in range(config.members)])
+        if len(self.members) != config.members:
+            raise ValueError(f"an ensemble of {config.members} members was given {len(self.members)} networks")
+
+    def forward(self, images: torch.Tensor, texts: torch.Tensor, states: torch.Tensor | None = None) -> torch.Tensor:
+        return mixture([member(images, texts, states) for member in self.members])
+
+
+def build(config: ModelConfig) -> WorldModelNet | Ensemble:
+    """The network a config describes: one WorldModelNet, or an Ensemble of `members` of them."""
+    return Ensemble(config) if config.members > 1 else WorldModelNet(config)
+
+
+def members(net: WorldModelNet | Ensemble) -> list[WorldModelNet]:
+    return list(net.members) if isinstance(net, Ensemble) else [net]
+
+
+def mixture(logits: list[torch.Tensor]) -> torch.Tensor:
+    """Bin logits of the members' mean distribution (log of the mean softmax); one member's logits unchanged."""
+    if len(logits) == 1:
+        return logits[0]
+    return torch.logsumexp(torch.stack([row.log_softmax(dim=-1) for row in logits]), dim=0) - math.log(len(logits))
 
 
 def expected_p(logits: torch.Tensor) -> torch.Tensor:

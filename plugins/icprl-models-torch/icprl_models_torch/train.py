@@ -2,7 +2,9 @@
 
 L_WM = BCE(p̂_succ, y) with p̂_succ the expectation over the p_succ bins (model.py). The paper adds λ_text·L_text for
 its VLM's text prediction; this network has no text decoder, so that term does not apply here (the transformers
-backend trains it). Several datasets train one model: `--data` and `more_data=PATH,PATH,...` (one per env, say); a
+backend trains it). `members=M` trains M networks alike, member m from seed + m (member m is the network
+`seed=seed+m` would train, with held-out data given), saved as one ensemble whose card gives each member's held-out
+figures beside the ensemble's. Several datasets train one model: `--data` and `more_data=PATH,PATH,...` (one per env, say); a
 task found in two of them is refused, so no task counts twice. Held-out tasks (`heldout_data=PATH[,PATH...]`, which
 must share no task with the training data, else a share of the tasks) give accuracy and AUROC per env; the weights go
 to safetensors with a model card that says how to rebuild them.
@@ -24,7 +26,7 @@ from torch.nn import functional as F
 
 from icprl_core.curate import Example, load_examples
 from icprl_models_torch import checkpoint
-from icprl_models_torch.model import ModelConfig, WorldModelNet, encode_images, encode_text, expected_p
+from icprl_models_torch.model import Ensemble, ModelConfig, WorldModelNet, encode_images, encode_text, expected_p
 from icprl_models_torch.world_model import query_text
 
 
@@ -103,7 +105,7 @@ class Tensors:
     def __len__(self) -> int:
         return len(self.labels)
 
-    def logits(self, net: WorldModelNet, idx: torch.Tensor | slice) -> torch.Tensor:
+    def logits(self, net: WorldModelNet | Ensemble, idx: torch.Tensor | slice) -> torch.Tensor:
         states = self.states[idx] if self.states is not None else None
         return net(self.images[self.image_index[idx]], self.texts[idx], states)
 
@@ -127,7 +129,7 @@ def _rates(scores: np.ndarray, labels: np.ndarray) -> dict[str, Any]:
 
 
 @torch.no_grad()
-def evaluate(net: WorldModelNet, data: Tensors, batch: int = 256) -> dict[str, Any]:
+def evaluate(net: WorldModelNet | Ensemble, data: Tensors, batch: int = 256) -> dict[str, Any]:
     net.eval()
     p = []
     for i in range(0, len(data), batch):
@@ -181,29 +183,21 @@ def train_world_model(
     train = Tensors(datasets, config)
     held = Tensors(held_sets, config)
     weights = env_weights(train.envs, float(env_balance))
-    net = WorldModelNet(config)
-    optimizer = torch.optim.Adam(net.parameters(), lr=float(lr))
-    history = []
+    nets, history = [], []
     started = time.perf_counter()
-    for epoch in range(int(epochs)):
-        net.train()
-        order = torch.from_numpy(rng.permutation(len(train)))
-        total = 0.0
-        for i in range(0, len(train), int(batch_size)):
-            idx = order[i : i + int(batch_size)]
-            p = expected_p(train.logits(net, idx)).clamp(1e-6, 1 - 1e-6)
-            loss = (F.binary_cross_entropy(p, train.labels[idx], reduction="none") * weights[idx]).mean()
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            total += loss.item() * len(idx)
-        figures = evaluate(net, held)
-        history.append({"epoch": epoch + 1, "train_bce": total / len(train), "heldout_accuracy": figures["accuracy"],
-                        "heldout_auroc": figures["auroc"]})
+    for member in range(config.members):
+        if member:
+            torch.manual_seed(int(seed) + member)
+            rng = np.random.default_rng(int(seed) + member)
+        nets.append(WorldModelNet(config))
+        for row in fit(nets[-1], train, held, weights, int(epochs), float(lr), int(batch_size), rng):
+            history.append({"member": member, **row} if config.members > 1 else row)
+    net = Ensemble(config, nets) if config.members > 1 else nets[0]
     result = {
         "train_examples": len(train),
         "train_by_env": {env: train.envs.count(env) for env in sorted(set(train.envs))},
         "heldout": evaluate(net, held),
+        **({"members_heldout": [evaluate(member, held) for member in nets]} if config.members > 1 else {}),
         "epochs": history,
         "seconds": round(time.perf_counter() - started, 1),
     }
@@ -220,6 +214,29 @@ def train_world_model(
     checkpoint.save(net, Path(out), meta)
     (Path(out) / "model_card.md").write_text(model_card(meta))
     return result
+
+
+def fit(net: WorldModelNet, train: Tensors, held: Tensors, weights: torch.Tensor, epochs: int, lr: float,
+        batch_size: int, rng: np.random.Generator) -> list[dict[str, Any]]:
+    """Adam on the weighted BCE of p̂, batches in `rng`'s order; each epoch's train BCE and held-out figures."""
+    optimizer = torch.optim.Adam(net.parameters(), lr=lr)
+    history = []
+    for epoch in range(epochs):
+        net.train()
+        order = torch.from_numpy(rng.permutation(len(train)))
+        total = 0.0
+        for i in range(0, len(train), batch_size):
+            idx = order[i : i + batch_size]
+            p = expected_p(train.logits(net, idx)).clamp(1e-6, 1 - 1e-6)
+            loss = (F.binary_cross_entropy(p, train.labels[idx], reduction="none") * weights[idx]).mean()
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(idx)
+        figures = evaluate(net, held)
+        history.append({"epoch": epoch + 1, "train_bce": total / len(train), "heldout_accuracy": figures["accuracy"],
+                        "heldout_auroc": figures["auroc"]})
+    return history
 
 
 def env_weights(envs: list[str], balance: float) -> torch.Tensor:
@@ -273,9 +290,12 @@ def _auc(value: float | None) -> str:
 
 def model_card(meta: dict[str, Any]) -> str:
     figures, options = meta["figures"], meta.get("options", {})
-    h = figures["heldout"]
+    h, parts = figures["heldout"], figures.get("members_heldout", [])
     held = f"held-out set: `{meta['heldout_data']}`" if meta["heldout_data"] else "held-out: a share of its tasks"
     data = ", ".join(f"`{p}`" for p in [meta["data"], *meta.get("more_data", [])])
+    seeds = (f"seeds {meta['seed']}..{meta['seed'] + len(parts) - 1}, one per member of an ensemble of {len(parts)} "
+             "(p_succ bins: the members' mean distribution)" if parts else f"seed {meta['seed']}")
+    each = f" (members: {' / '.join(_auc(f['auroc']) for f in parts)})" if parts else ""
     lines = [
         "# ICPRL torch world model",
         "",
@@ -288,18 +308,20 @@ def model_card(meta: dict[str, Any]) -> str:
            "places before it is read." if options.get("action_decimals") else ""),
         "",
         f"- data: {data}, {held}",
-        f"- training: {meta['epochs']} epochs, Adam lr {meta['lr']}, batch {meta['batch_size']}, seed {meta['seed']}, "
+        f"- training: {meta['epochs']} epochs, Adam lr {meta['lr']}, batch {meta['batch_size']}, {seeds}, "
         f"{figures.get('seconds', 'n/a')} s",
         f"- training examples: {figures['train_examples']}"
         + (" (" + ", ".join(f"{env} {n}" for env, n in figures["train_by_env"].items()) + ")"
            if figures.get("train_by_env") else ""),
-        f"- held-out: {h['examples']} examples, accuracy {h['accuracy']:.3f}, AUROC {_auc(h['auroc'])}",
+        f"- held-out: {h['examples']} examples, accuracy {h['accuracy']:.3f}, AUROC {_auc(h['auroc'])}{each}",
         "",
-        "| env (held out) | examples | solving | AUROC | accuracy | baseline: constant score AUROC | baseline: majority label accuracy |",
-        "|---|---|---|---|---|---|---|",
+        "| env (held out) | examples | solving | AUROC |" + (" members' AUROC |" if parts else "")
+        + " accuracy | baseline: constant score AUROC | baseline: majority label accuracy |",
+        "|---|---|---|---|" + ("---|" if parts else "") + "---|---|---|",
     ]
     for env, f in h["by_env"].items():
-        lines.append(f"| {env} | {f['examples']} | {f.get('positives', 'n/a')} | {_auc(f['auroc'])} | "
+        members = (" / ".join(_auc(part["by_env"][env]["auroc"]) for part in parts) + " | ") if parts else ""
+        lines.append(f"| {env} | {f['examples']} | {f.get('positives', 'n/a')} | {_auc(f['auroc'])} | {members}"
                      f"{f['accuracy']:.3f} | {_auc(f.get('constant_auroc'))} | "
                      + (f"{f['majority_accuracy']:.3f} |" if "majority_accuracy" in f else "n/a |"))
     if meta.get("curation"):

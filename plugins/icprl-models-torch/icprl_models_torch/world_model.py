@@ -12,7 +12,7 @@ import torch
 
 from icprl_core.models import DecisionRequest, Prediction, WorldModelQuery
 from icprl_models_torch import checkpoint
-from icprl_models_torch.model import WorldModelNet, encode_images, encode_text, sample_p
+from icprl_models_torch.model import Ensemble, WorldModelNet, encode_images, encode_text, members, mixture, sample_p
 
 
 DECIMAL = re.compile(r"\d+\.\d+")
@@ -96,10 +96,12 @@ def observation_key(request: DecisionRequest) -> bytes:
 
 
 @torch.no_grad()
-def bin_logits(net: WorldModelNet, pairs: Sequence[tuple[DecisionRequest, str]], device: torch.device) -> torch.Tensor:
+def bin_logits(net: WorldModelNet | Ensemble, pairs: Sequence[tuple[DecisionRequest, str]],
+               device: torch.device) -> torch.Tensor:
     """The network's p_succ bin logits (N, 11) for (decision, action text) pairs: what the world model samples from
-    and the policy ranks by. The pairs of one decision share an observation, whose image and text state are encoded
-    once; the pairs go through the network in chunks of CHUNK (a batch's per-pair feature maps stay small)."""
+    and the policy ranks by (an ensemble's: its members' mixture). The pairs of one decision share an observation,
+    whose image and text state each member encodes once; the pairs go through a member in chunks of CHUNK (a batch's
+    per-pair feature maps stay small)."""
     config = net.config
     slots: dict[int, int] = {}
     observations = []
@@ -108,14 +110,19 @@ def bin_logits(net: WorldModelNet, pairs: Sequence[tuple[DecisionRequest, str]],
         if key not in slots:
             slots[key] = len(observations)
             observations.append(request.observation)
-    features = net.encode_image(encode_images([o.annotated for o in observations], config.image_size).to(device))
-    states = (net.read_state(encode_text([o.text for o in observations], config.state_length).to(device))
-              if config.state_length else None)
+    images = encode_images([o.annotated for o in observations], config.image_size).to(device)
+    state_tokens = (encode_text([o.text for o in observations], config.state_length).to(device)
+                    if config.state_length else None)
     index = torch.tensor([slots[id(request.observation)] for request, _ in pairs], device=device)
     texts = encode_text([query_text(request.env, text, config.action_decimals) for request, text in pairs],
                         config.text_length).to(device)
-    return torch.cat([
-        net.score(features[index[i : i + CHUNK]], texts[i : i + CHUNK],
-                  states[index[i : i + CHUNK]] if states is not None else None)
-        for i in range(0, len(pairs), CHUNK)
-    ])
+    out = []
+    for member in members(net):
+        features = member.encode_image(images)
+        states = member.read_state(state_tokens) if state_tokens is not None else None
+        out.append(torch.cat([
+            member.score(features[index[i : i + CHUNK]], texts[i : i + CHUNK],
+                         states[index[i : i + CHUNK]] if states is not None else None)
+            for i in range(0, len(pairs), CHUNK)
+        ]))
+    return mixture(out)

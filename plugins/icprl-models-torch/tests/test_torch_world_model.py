@@ -295,3 +295,27 @@ def test_the_card_s_curate_line_rebuilds_the_dataset_s_configuration(tmp_path):
     assert CliRunner().invoke(cli, line.split()[1:]).exit_code == 0
     assert (again / "manifest.json").read_text() == (first / "manifest.json").read_text()
     assert (again / "examples.jsonl").read_text() == (first / "examples.jsonl").read_text()
+
+
+def test_an_ensemble_s_members_are_the_single_seeds_models_and_it_answers_their_mean(tmp_path):
+    data, heldout = write_dataset(tmp_path / "train", 12, 0), write_dataset(tmp_path / "heldout", 6, 1)
+    options = {**SMALL, "heldout_data": str(heldout)}
+    singles = [train_world_model(data, tmp_path / f"seed{s}", **{**options, "seed": s}) for s in (0, 1)]
+    figures = train_world_model(data, tmp_path / "ensemble", **{**options, "members": 2})
+    ensemble = TorchWorldModel(model=str(tmp_path / "ensemble"))
+    for i, member in enumerate(ensemble.net.members):
+        alone = TorchWorldModel(model=str(tmp_path / f"seed{i}")).net
+        assert all(torch.equal(a, b) for a, b in zip(member.state_dict().values(), alone.state_dict().values()))
+    assert [f["auroc"] for f in figures["members_heldout"]] == [s["heldout"]["auroc"] for s in singles]
+    asked = [query(dot_image(c), f"Cell: {a}") for c in range(GRID * GRID) for a in range(1, GRID * GRID + 1)]
+    means = np.mean([[p.p_succ for p in TorchWorldModel(model=str(tmp_path / f"seed{s}")).predict(asked)]
+                     for s in (0, 1)], axis=0)
+    assert [p.p_succ for p in ensemble.predict(asked)] == pytest.approx(means, abs=1e-5)
+    card = (tmp_path / "ensemble" / "model_card.md").read_text()
+    assert "members' AUROC" in card and "seeds 0..1" in card and "--option members=2" in card
+
+
+def test_an_ensemble_of_no_members_is_refused(tmp_path):
+    data = write_dataset(tmp_path / "a", 6, 0)
+    with pytest.raises(ValueError, match="members"):
+        train_world_model(data, tmp_path / "model", **{**SMALL, "members": 0})
