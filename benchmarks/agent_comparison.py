@@ -6,7 +6,10 @@ world model runs the PUCT search (the env's default strategy unless --strategy).
 ratios to MOCK policy-only (the baseline measured in the same run) and the paper's GPT-o3 (#11) and best ICPRL (#36)
 rows for the env.
 
-    python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--out DIR [--resume]]
+    python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--torch-all CHECKPOINT]
+                                          [--out DIR [--resume]]
+
+--torch-all names the checkpoint that torch-all and the torch policy read: a shipped one (default `all`) or a folder.
 
 An --out that holds runs already is refused unless --resume is given (then each agent's run is continued, with its
 configuration checked): the "same invocation" ratios must not mix runs silently.
@@ -25,18 +28,19 @@ from icprl_core.paper import TABLE3
 from icprl_core.report import merge_report
 
 AGENTS = "mock,mock+oracle,mock+torch,mock+torch-all,torch,torch+torch-all"
-# names that are a component with options: the torch backend's shipped `all` checkpoint as a world model
-WORLD_MODELS = {"torch-all": ("torch", {"model": "all"})}
+# names that are a component with options: the torch backend with the --torch-all checkpoint as a world model
+WORLD_MODELS = {"torch-all": "torch"}
 PAPER_ROWS = (11, 36)  # GPT-o3 policy-only, the paper's best ICPRL agent (Qwen-7B P&I GRPO + its world model)
 
 
 def agent(label: str, args: argparse.Namespace) -> AgentConfig:
     """The AgentConfig of `POLICY[+WORLD_MODEL]`; MOCK answers unparseable text at --invalid-share."""
     policy, _, world_model = label.partition("+")
-    options = {"invalid_share": args.invalid_share} if policy == "mock" else {}
+    options = {"mock": {"invalid_share": args.invalid_share}, "torch": {"model": args.torch_all}}.get(policy, {})
     if not world_model:
         return AgentConfig(policy=policy, policy_options=options)
-    name, wm_options = WORLD_MODELS.get(world_model, (world_model, {}))
+    name = WORLD_MODELS.get(world_model, world_model)
+    wm_options = {"model": args.torch_all} if world_model == "torch-all" else {}
     return AgentConfig(policy=policy, policy_options=options, world_model=name, world_model_options=wm_options,
                        strategy=args.strategy, search=SearchConfig(samples=args.samples, budget=args.budget))
 
@@ -62,6 +66,7 @@ def main() -> None:
     parser.add_argument("--invalid-share", type=float, default=0.0, help="MOCK's share of unparseable answers")
     parser.add_argument("--agents", default=AGENTS,
                         help=f"comma-separated POLICY[+WORLD_MODEL]; world models may be {', '.join(WORLD_MODELS)}")
+    parser.add_argument("--torch-all", default="all", help="the torch-all and torch policy checkpoint: name or folder")
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--budget", type=int, default=32)
     parser.add_argument("--out", type=Path, default=None)
