@@ -203,10 +203,11 @@ def test_a_task_given_twice_or_held_out_and_trained_on_is_refused(tmp_path):
         train_world_model(data, tmp_path / "m", heldout_data=str(copy), **SMALL)
 
 
-def test_the_all_env_checkpoint_loads_by_name_and_its_card_gives_every_env():
-    assert checkpoint.shipped_names() == ["all", "phyre-iphyre"]
-    wm = TorchWorldModel(model="all")
-    assert wm.path == checkpoint.shipped("all")
+@pytest.mark.parametrize("name", ["all", "all-ensemble"])
+def test_the_all_env_checkpoints_load_by_name_and_their_cards_give_every_env(name):
+    assert checkpoint.shipped_names() == ["all", "all-ensemble", "phyre-iphyre"]
+    wm = TorchWorldModel(model=name)
+    assert wm.path == checkpoint.shipped(name)
     assert TorchWorldModel().path == checkpoint.shipped("phyre-iphyre")  # the default is unchanged
     envs = ["angrybirds", "cutrope", "iphyre", "kinetix", "phyre", "pooltool"]
     figures = wm.meta["figures"]
@@ -226,9 +227,20 @@ def test_the_all_env_checkpoint_loads_by_name_and_its_card_gives_every_env():
     assert 0.0 <= p <= 1.0
 
 
+def test_the_shipped_ensemble_s_first_member_is_the_all_checkpoint_and_its_card_gives_each_member():
+    single, ensemble = TorchWorldModel(model="all"), TorchWorldModel(model="all-ensemble")
+    assert len(ensemble.net.members) == 3 and ensemble.net.config.model_copy(update={"members": 1}) == single.net.config
+    first = ensemble.net.members[0].state_dict()
+    assert all(torch.equal(v, first[k]) for k, v in single.net.state_dict().items())
+    figures = ensemble.meta["figures"]
+    assert figures["members_heldout"][0]["by_env"] == single.meta["figures"]["heldout"]["by_env"]
+    card = (ensemble.path / "model_card.md").read_text()
+    assert "--option members=3" in card and "(members: " in card
+
+
 def test_an_unknown_checkpoint_name_says_which_names_are_shipped(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"nope: not a torch world-model checkpoint .*shipped by name: all, "
-                                                r"phyre-iphyre"):
+                                                r"all-ensemble, phyre-iphyre"):
         TorchWorldModel(model="nope")
     checkpoint.save(WorldModelNet(ModelConfig(channels=8)), tmp_path / "all", {})
     assert TorchWorldModel(model=str(tmp_path / "all")).path == tmp_path / "all"  # a path is a path
