@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, get_args
 
 import click
+from pydantic import ValidationError
 
 from icprl_core.bench import BenchConfig, BenchError, default_out, run_bench
 from icprl_core.curate import CurateConfig
@@ -15,6 +16,7 @@ from icprl_core.metrics import last_attempt
 from icprl_core.models import AgentConfig, SearchConfig, Usage, total_usage
 from icprl_core.plugins import KINDS, RegistryError, registry
 from icprl_core.protocols import ExecutorError
+from icprl_core.validation import first_error
 
 DEFAULT_TASKS = 10  # the no-option default: a short, honest pass over every installed env
 
@@ -363,6 +365,8 @@ def train_wm(backend, data, out, options) -> None:
         )
     try:
         figures = trainer(data=data, out=out, **parse_assignments(options, "--option"))
+    except ValidationError as exc:  # an option the trainer's config refuses
+        raise click.ClickException(first_error(exc)) from None
     except (ValueError, FileNotFoundError) as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(json.dumps(figures, indent=2))

@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import pluggy
+from pydantic import ValidationError
 
 from icprl_core import hookspecs
+from icprl_core.validation import first_error
 
 GROUP = "icprl"
 DISABLE_ENV = "ICPRL_DISABLE_PLUGINS"
@@ -211,6 +213,8 @@ class lazy:
 
 
 def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, ValidationError):  # a component's options model refused them: no traceback place to add
+        return first_error(exc)
     last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
     where = f" (at {last.filename}:{last.lineno})" if last else ""
     return f"{type(exc).__name__}: {exc}{where}"

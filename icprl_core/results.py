@@ -14,6 +14,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from icprl_core.models import EpisodeRecord
+from icprl_core.validation import first_error
 
 EPISODES = "episodes.jsonl"
 
@@ -44,7 +45,7 @@ class ResultsFile:
                 try:
                     records.append(EpisodeRecord.model_validate_json(line))
                 except ValidationError as exc:
-                    reason = exc.errors()[0]["msg"]
+                    reason = first_error(exc)
                     raise CorruptResults(f"{self.path}, line {number}: not an episode record ({reason}); nothing was "
                                          "changed: repair or remove that line, or start another --out") from None
             good_until = offset

@@ -118,8 +118,8 @@ def test_resume_on_a_corrupt_line_names_it_and_changes_nothing(plugin_venv: Plug
     result = plugin_venv.icprl(*args, "--resume")
     assert result.returncode != 0
     assert result.stderr.strip().splitlines() == [
-        f"Error: {path}, line 3: not an episode record (Field required); nothing was changed: repair or remove that "
-        "line, or start another --out"]
+        f"Error: {path}, line 3: not an episode record (task_id: Field required (and 9 more)); nothing was "
+        "changed: repair or remove that line, or start another --out"]
     assert path.read_bytes() == before
 
 

@@ -37,6 +37,7 @@ from pydantic import ValidationError
 
 from icprl_core.models import EpisodeRecord, clipped
 from icprl_core.results import EPISODES, atomic_write
+from icprl_core.validation import first_error
 
 ASSETS = Path(__file__).with_name("view_assets")
 DEFAULT_REPLAYS = "10"
@@ -63,7 +64,7 @@ def read_records(run_dir: Path) -> list[EpisodeRecord]:
         try:
             records.append(EpisodeRecord.model_validate_json(line))
         except ValidationError as exc:
-            raise ValueError(f"{path}, line {number}: not an episode record ({exc.errors()[0]['msg']})") from None
+            raise ValueError(f"{path}, line {number}: not an episode record ({first_error(exc)})") from None
     return records
 
 

@@ -21,6 +21,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from icprl_core.validation import first_error
+
 from icprl_envs_angrybirds.objects import BIRD_KINDS, MATERIALS, PIG_KINDS, catalog
 
 MAX_LEVEL_BYTES = 1_000_000
@@ -161,14 +163,6 @@ def parse_science_birds_xml(text: str, level_id: str) -> Level:
         return Level(id=level_id, width=width, birds=tuple(birds), slingshot=slingshot, objects=tuple(objects))
     except ValidationError as exc:
         raise LevelError(f"{level_id}: {first_error(exc)}") from None
-
-
-def first_error(exc: ValidationError) -> str:
-    """pydantic's first complaint in one line, where it was and what was wrong (its own text spans lines)."""
-    error = exc.errors()[0]
-    where = ".".join(map(str, error["loc"]))
-    message = error["msg"].removeprefix("Value error, ")
-    return f"{where}: {message}" if where else message
 
 
 def load_science_birds_file(path: str | Path) -> Level:

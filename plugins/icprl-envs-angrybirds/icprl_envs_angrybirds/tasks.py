@@ -17,9 +17,10 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+from icprl_core.validation import first_error
 
 from icprl_envs_angrybirds.codec import AngryBirdsCodec, Shot
-from icprl_envs_angrybirds.levels import Level, LevelError, first_error, load_science_birds_file
+from icprl_envs_angrybirds.levels import Level, LevelError, load_science_birds_file
 
 ENV = "angrybirds"
 TASKS_FILE = "data/levels.json.gz"

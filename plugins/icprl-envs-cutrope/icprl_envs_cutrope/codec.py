@@ -20,6 +20,7 @@ from pydantic import ValidationError, model_validator
 from icprl_core.answers import json_object
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
+from icprl_core.validation import first_error
 
 from icprl_envs_cutrope.prompts import fill
 
@@ -149,9 +150,7 @@ class CutRopeCodec:
         try:
             return CutRopeAction.model_validate(data)
         except ValidationError as exc:
-            first = exc.errors()[0]
-            where = ".".join(str(p) for p in first["loc"])
-            raise InvalidAction(f"invalid action{' ' + where if where else ''}: {first['msg']}") from None
+            raise InvalidAction(f"invalid action: {first_error(exc)}") from None
 
     def _check_against_scene(self, action: CutRopeAction) -> None:
         scene = self._scene()

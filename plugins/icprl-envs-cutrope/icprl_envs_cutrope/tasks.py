@@ -10,6 +10,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+from icprl_core.validation import first_error
 
 from icprl_envs_cutrope.levels import Level, TaskSet
 
@@ -27,9 +28,7 @@ def read_task_set(path: str | Path | None = None) -> TaskSet:
             return TaskSet.model_validate(data)
         return TaskSet(levels=[Level.model_validate(data)])
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        raise TaskFileError(f"task file {path}: {where + ': ' if where else ''}{first['msg']}") from None
+        raise TaskFileError(f"task file {path}: {first_error(exc)}") from None
 
 
 def task_index(task_set: TaskSet) -> TaskIndex:

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from icprl_core.protocols import InvalidAction
 from icprl_core.tasks import Lazily, TaskFileError, TaskIndex, read_json_file
+from icprl_core.validation import first_error
 
 from icprl_envs_kinetix.codec import codec_for_level
 from icprl_envs_kinetix.level import Level
@@ -189,12 +190,7 @@ def read_model(model: type[Model], path: str | Path, what: str = "task file") ->
 
 
 def _one_line(exc: Exception) -> str:
-    """A validation error's first problem, where it is and what is wrong, on one line."""
-    if not isinstance(exc, ValidationError):
-        return str(exc)
-    first = exc.errors()[0]
-    where = ".".join(str(p) for p in first["loc"])
-    return f"{where + ': ' if where else ''}{' '.join(first['msg'].split())}"
+    return first_error(exc) if isinstance(exc, ValidationError) else str(exc)
 
 
 def _packaged_path():

@@ -120,7 +120,7 @@ def test_a_users_task_file_is_a_task_set(tmp_path):
 @pytest.mark.parametrize(
     ("change", "message"),
     [
-        (lambda d: d["tasks"][0].update(solution=[[7, 7]]), r"tasks\.0: Value error, solution decision 1: "),
+        (lambda d: d["tasks"][0].update(solution=[[7, 7]]), r"tasks\.0: solution decision 1: "),
         (lambda d: d["tasks"][0].update(solution=[]), r"tasks\.0\.solution: List should have at least 1 item"),
         (lambda d: d["tasks"][0].update(task_id="x/odd"), r"tasks\.0\.task_id: String should match pattern"),
         (lambda d: d["tasks"][1].update(task_id=d["tasks"][0]["task_id"]), "task ids given more than once: "),

@@ -135,7 +135,7 @@ def test_task_files_are_validated():
     [
         ("[" * 200_000 + "]" * 200_000, "nested too deeply"),
         ("{not json", "not valid JSON"),
-        ('{"g": ' + json.dumps({**PARAMS, "eli": [1, 1]}) + "}", "g: Value error, balls are always dynamic"),
+        ('{"g": ' + json.dumps({**PARAMS, "eli": [1, 1]}) + "}", "g: balls are always dynamic"),
         ('{"schema": "iphyre-reference-v1", "games": [{"name": "a", "params": ' + json.dumps(PARAMS)
          + ', "runs": {"10": {"solving": [{"actions": [{"time": 1, "index": -1}]}]}}}]}',
          "games.0.runs.10.solving.0.actions.0.index: Input should be greater than or equal to 0"),

@@ -90,7 +90,7 @@ def test_malformed_tasks_are_refused_in_one_line(raw):
     with pytest.raises(ValueError, match="unique"):
         parse_tasks([raw[0], raw[0]])
     bad_goal = {**raw[0], "goal": {"body_a": 4, "body_b": 400, "relation": "touching"}}
-    with pytest.raises(ValueError, match=r"^task 0 \('00000:000'\): Value error, goal bodies 4, 400") as goal:
+    with pytest.raises(ValueError, match=r"^task 0 \('00000:000'\): goal bodies 4, 400") as goal:
         parse_tasks([bad_goal])
     assert "\n" not in str(goal.value)
     clockwise = json.loads(json.dumps(raw[0]))

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from icprl_core.answers import json_object
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
+from icprl_core.validation import first_error
 
 from icprl_envs_pool.physics import default_physics
 from icprl_envs_pool.prompts import fill
@@ -115,9 +116,7 @@ class PoolCodec:
             shot = _ExplicitShot.model_validate(raw)
             return PoolShot(V0=shot.V0, a=shot.a, b=shot.b, phi=None if shot.phi is None else shot.phi % 360.0)
         except ValidationError as exc:
-            first = exc.errors()[0]
-            where = ".".join(str(p) for p in first.get("loc", ())) or "shot"
-            raise InvalidAction(f"invalid shot ({where}): {first['msg']}") from None
+            raise InvalidAction(f"invalid shot: {first_error(exc)}") from None
 
     def format(self, action: PoolShot) -> str:
         i = self.option_index(action)

@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+from icprl_core.validation import first_error
 
 from icprl_envs_pool.physics import default_physics
 
@@ -131,7 +132,7 @@ def _task(task_id: str, balls: dict, **fields) -> PoolTask:
     try:
         return PoolTask(task_id=task_id, balls=balls, **fields)
     except ValidationError as exc:
-        raise ValueError(f"{task_id}: {exc.errors()[0]['msg'].removeprefix('Value error, ')}") from None
+        raise ValueError(f"{task_id}: {first_error(exc)}") from None
 
 
 @dataclass(frozen=True)
@@ -152,9 +153,7 @@ def read_task_file(path: str | Path) -> PoolTasks:
         parsed = _TaskFile.model_validate(data)
         tasks = parsed.tasks()
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        raise TaskFileError(f"task file {path}: {where + ': ' if where else ''}{first['msg']}") from None
+        raise TaskFileError(f"task file {path}: {first_error(exc)}") from None
     except ValueError as exc:
         raise TaskFileError(f"task file {path}: {exc}") from None
     return _task_set(tasks, parsed.splits or {}, path)

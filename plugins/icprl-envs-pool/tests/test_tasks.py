@@ -87,7 +87,7 @@ GOOD_GAME = {"game": 0, "balls": {"cue": [0.5, 0.5], "1": [0.5, 1.5]}}
         (b"[1, 2]", "expected a JSON object"),
         (b'{"rack": []}', "neither a racks/games file"),
         (json.dumps({"games": [{"game": 0, "balls": {"cue": [0.5, 0.5], "1": [0.5, 0.51]}}]}).encode(),
-         "game-0: balls cue and 1 overlap"),
+         "game-0: balls: balls cue and 1 overlap"),
         (json.dumps({"games": [{"game": 0, "balls": {"cue": [0.5, 0.5], "15": [0.2, 0.5]}}]}).encode(),
          "unknown ball id '15'"),
         (json.dumps({"games": [{"balls": {"cue": [0.5, 0.5], "1": [0.5, 1.5]}}]}).encode(),

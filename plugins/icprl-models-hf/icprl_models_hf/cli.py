@@ -8,6 +8,8 @@ from pathlib import Path
 import click
 from pydantic import ValidationError
 
+from icprl_core.validation import first_error
+
 FOLDER = click.Path(path_type=Path, exists=True, file_okay=False)
 
 
@@ -35,8 +37,7 @@ def _config(cls, **fields):
     try:
         return cls(**fields)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        raise click.ClickException(f"{'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+        raise click.ClickException(first_error(exc)) from None
 
 
 def build_sft_data(runs, curated, single, max_samples, envs, out: Path) -> dict:

@@ -41,6 +41,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from icprl_core.models import Usage, total_usage, usage_of
 from icprl_core.prompting import Prompt
+from icprl_core.validation import first_error
 
 from icprl_models_openai.limits import LimitExceeded, Limits, check_messages, check_raw_json, json_depth
 from icprl_models_openai.messages import MessageError, from_messages
@@ -311,9 +312,7 @@ class ChatServer(ThreadingHTTPServer):
         try:
             request = ChatRequest.model_validate(body)
         except ValidationError as exc:
-            first = exc.errors()[0]
-            where = ".".join(str(p) for p in first["loc"]) or "body"
-            raise LimitExceeded(f"invalid request: {where}: {first['msg']}") from None
+            raise LimitExceeded(f"invalid request: {first_error(exc)}") from None
         if request.stream:
             raise LimitExceeded("streaming is not supported; send stream=false")
         tokens = min(request.max_completion_tokens or request.max_tokens or self.max_new_tokens, self.max_new_tokens)

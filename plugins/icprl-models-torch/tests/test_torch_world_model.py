@@ -327,7 +327,14 @@ def test_an_ensemble_s_members_are_the_single_seeds_models_and_it_answers_their_
     assert "members' AUROC" in card and "seeds 0..1" in card and "--option members=2" in card
 
 
-def test_an_ensemble_of_no_members_is_refused(tmp_path):
+def test_an_ensemble_of_no_members_is_one_line_on_the_command_line(tmp_path):
+    from click.testing import CliRunner
+
+    from icprl_core.cli import cli
+
     data = write_dataset(tmp_path / "a", 6, 0)
-    with pytest.raises(ValueError, match="members"):
-        train_world_model(data, tmp_path / "model", **{**SMALL, "members": 0})
+    result = CliRunner().invoke(cli, ["train-wm", "--data", str(data), "--out", str(tmp_path / "m"),
+                                      "--option", "members=0"])
+    assert result.exit_code == 1
+    assert result.output.strip() == "Error: members: Input should be greater than or equal to 1"
+    assert not (tmp_path / "m").exists()

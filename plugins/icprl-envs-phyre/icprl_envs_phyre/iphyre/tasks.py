@@ -15,6 +15,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
+from icprl_core.validation import first_error
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec
 from icprl_envs_phyre.iphyre.game import Click, Game, GameParams
 
@@ -146,10 +147,7 @@ def load_task_file(path: str | Path) -> GameSet:
 
 def _one_line(exc: ValueError) -> str:
     if isinstance(exc, ValidationError):
-        first = exc.errors()[0]
-        where = ".".join(map(str, first["loc"])) or "the file"
-        more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-        return f"{where}: {first['msg']}{more}"
+        return first_error(exc)
     return str(exc).splitlines()[0]
 
 

@@ -28,6 +28,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from icprl_core.tasks import Lazily, Play, TaskFileError, TaskIndex, UnknownSplit, read_json_file
+from icprl_core.validation import first_error
 
 from icprl_envs_phyre.phyre.codec import BallAction, CellAction, PhyreCodec
 from icprl_envs_phyre.phyre.scene import Task
@@ -165,14 +166,7 @@ def parse_task(index: int, item: object) -> Task:
     try:
         return Task.model_validate(item)
     except ValidationError as exc:
-        raise ValueError(f"task {index} ({str(item.get('task_id'))[:20]!r}): {_first_error(exc)}") from None
-
-
-def _first_error(exc: ValidationError) -> str:
-    error = exc.errors()[0]
-    where = ".".join(map(str, error["loc"]))
-    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
-    return f"{where + ': ' if where else ''}{error['msg']}{more}"
+        raise ValueError(f"task {index} ({str(item.get('task_id'))[:20]!r}): {first_error(exc)}") from None
 
 
 def split_ids(tasks: Iterable[Task] | Mapping[str, str], split: str, fold: int = 0) -> list[str]:

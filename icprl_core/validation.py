@@ -1,0 +1,15 @@
+"""Untrusted input that pydantic refused (a task file, a level, an answer's JSON, a request, an option), said in one
+line: pydantic's own text spans several."""
+
+from __future__ import annotations
+
+from pydantic import ValidationError
+
+
+def first_error(exc: ValidationError) -> str:
+    """The first problem, where it is and what is wrong (`where: what`), and how many more there are."""
+    error = exc.errors()[0]
+    where = ".".join(map(str, error["loc"]))
+    message = " ".join(error["msg"].removeprefix("Value error, ").split())
+    more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
+    return f"{where}: {message}{more}" if where else f"{message}{more}"
