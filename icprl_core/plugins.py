@@ -213,7 +213,7 @@ class lazy:
 
 
 def _one_line(exc: BaseException) -> str:
-    if isinstance(exc, ValidationError):  # a component's options model refused them: no traceback place to add
+    if isinstance(exc, ValidationError):  # a component's options refused: pydantic's own text spans lines
         return first_error(exc)
     last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
     where = f" (at {last.filename}:{last.lineno})" if last else ""
