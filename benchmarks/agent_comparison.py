@@ -1,10 +1,10 @@
-"""The paper's agent rows on one env, in one invocation, each `POLICY[+WORLD_MODEL]` of --agents (default: all
-six): MOCK policy-only; MOCK + the oracle world model; MOCK + torch (the paper-setup checkpoint, trained on PHYRE and
+"""The paper's agent rows on one env, in one invocation, each `POLICY[+WORLD_MODEL]` of --agents (default: all six):
+MOCK policy-only; MOCK + the oracle world model; MOCK + torch (the paper-setup checkpoint, trained on PHYRE and
 I-PHYRE); MOCK + torch-all (the checkpoint trained on all six envs); the torch policy alone (the env's actions ranked
 by the torch-all network, no MOCK candidates); torch policy + torch-all, the project's own agent. An agent with a
-world model runs the PUCT search (the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each, the
-ratios to MOCK policy-only (the baseline measured in the same run) and the paper's GPT-o3 (#11) and best ICPRL (#36)
-rows for the env.
+world model runs the PUCT search (the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each,
+its wall time in this invocation, the ratios to MOCK policy-only (the baseline measured in the same run) and the
+paper's GPT-o3 (#11) and best ICPRL (#36) rows for the env.
 
     python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--torch-all CHECKPOINT]
                                           [--out DIR [--resume]]
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+import time
 from pathlib import Path
 
 from icprl_core.bench import BenchConfig, run_bench
@@ -80,19 +81,24 @@ def main() -> None:
     for label, agent_config in agents:
         config = BenchConfig(envs=[args.env], split=args.split, tasks=args.tasks, runs=args.runs,
                              workers=args.workers, agent=agent_config)
+        started = time.perf_counter()
         summary = run_bench(config, out / label, resume=args.resume)[args.env]
+        seconds = time.perf_counter() - started
         k = last_attempt(summary["success_rate_at"])
-        rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, summary))
+        rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, seconds))
+        episodes = summary["episodes"]
         dirs.append(out / label)
     base1, basek = rows[0][1], rows[0][2]
-    print(f"{args.env}, split {args.split}, {rows[0][4]['episodes']} episodes per agent ({args.runs} runs)")
+    print(f"{args.env}, split {args.split}, {episodes} episodes per agent ({args.runs} runs; wall time of this "
+          "invocation per agent)")
     oracle = next((srk for label, _, srk, _, _ in rows if label == "mock+oracle"), None)
-    for label, sr1, srk, k, _ in rows:
+    for label, sr1, srk, k, seconds in rows:
         r1 = f"{sr1 / base1:.1f}x" if base1 else "n/a"
         rk = f"{srk / basek:.2f}x" if basek else "n/a"
         gap = (f"   closes {100 * (srk - basek) / (oracle - basek):.0f}% of the MOCK to MOCK+oracle gap"
                if oracle is not None and oracle > basek and label not in ("mock", "mock+oracle") else "")
-        print(f"  {label:<16} S.R.@1 {100 * sr1:6.2f}% ({r1} MOCK)   S.R.@{k} {100 * srk:6.2f}% ({rk} MOCK){gap}")
+        print(f"  {label:<16} S.R.@1 {100 * sr1:6.2f}% ({r1} MOCK)   S.R.@{k} {100 * srk:6.2f}% ({rk} MOCK)"
+              f"   {seconds:6.0f} s{gap}")
     print("\n".join(paper_lines(args.env)))
     table, plot = merge_report(dirs, out)
     print(f"table {table}, plot {plot}")
