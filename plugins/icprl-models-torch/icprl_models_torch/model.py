@@ -134,8 +134,9 @@ class WorldModelNet(nn.Module):
 class Ensemble(nn.Module):
     """`config.members` networks of one config, trained alike from seeds s, s + 1, ... (train.py): the p_succ bins
     are the members' mean distribution, a mixture. A single seed's ranking moves the torch agent's figures by as much
-    as the margins it is judged on (benchmarks/torch_seed_spread.py); the mixture's does less, and a bin sampled from
-    it (temperature > 0) also spreads where the members disagree, which the lcb strategy reads as uncertainty."""
+    as the margins it is judged on (benchmarks/torch_seed_spread.py); the mixture's rests on no single seed, and a bin
+    sampled from it (temperature > 0) also spreads where the members disagree, which the lcb strategy reads as
+    uncertainty."""
 
     def __init__(self, config: ModelConfig, nets: list[WorldModelNet] | None = None) -> None:
         super().__init__()
