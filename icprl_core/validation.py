@@ -13,3 +13,11 @@ def first_error(exc: ValidationError) -> str:
     message = " ".join(error["msg"].removeprefix("Value error, ").split())
     more = f" (and {exc.error_count() - 1} more)" if exc.error_count() > 1 else ""
     return f"{where}: {message}{more}" if where else f"{message}{more}"
+
+
+def one_line(exc: Exception) -> str:
+    """`first_error` of a ValidationError, else the first line of the error's own text."""
+    if isinstance(exc, ValidationError):
+        return first_error(exc)
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__

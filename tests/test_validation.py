@@ -3,7 +3,7 @@
 import pytest
 from pydantic import BaseModel, ValidationError, model_validator
 
-from icprl_core.validation import first_error
+from icprl_core.validation import first_error, one_line
 
 
 class Inner(BaseModel):
@@ -35,3 +35,11 @@ def test_the_first_problem_says_where_it_is_and_how_many_more_there_are():
 
 def test_a_validator_s_own_message_reads_without_pydantic_s_prefix_on_one_line():
     assert refusal({"name": "a", "items": []}) == "at least one item, please"
+
+
+def test_any_other_error_is_its_first_line():
+    with pytest.raises(ValidationError) as caught:
+        Outer.model_validate({"name": "a", "items": []})
+    assert one_line(caught.value) == "at least one item, please"
+    assert one_line(ValueError("first\nsecond")) == "first"
+    assert one_line(KeyError("tasks")) == "'tasks'" and one_line(TypeError()) == "TypeError"

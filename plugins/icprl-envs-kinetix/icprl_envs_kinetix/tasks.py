@@ -26,7 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from icprl_core.protocols import InvalidAction
 from icprl_core.tasks import Lazily, TaskFileError, TaskIndex, read_json_file
-from icprl_core.validation import first_error
+from icprl_core.validation import one_line
 
 from icprl_envs_kinetix.codec import codec_for_level
 from icprl_envs_kinetix.level import Level
@@ -186,11 +186,7 @@ def read_model(model: type[Model], path: str | Path, what: str = "task file") ->
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        raise TaskFileError(f"{what} {path}: {_one_line(exc)}") from None
-
-
-def _one_line(exc: Exception) -> str:
-    return first_error(exc) if isinstance(exc, ValidationError) else str(exc)
+        raise TaskFileError(f"{what} {path}: {one_line(exc)}") from None
 
 
 def _packaged_path():
@@ -206,7 +202,7 @@ def _packaged() -> tuple[TaskIndex, Lazily[OwnTask]]:
     try:
         entries = [_Entry.model_validate(item) for item in data["tasks"]]
     except (KeyError, TypeError, ValidationError) as exc:
-        raise TaskFileError(f"{what} {path}: not a task file of this format ({_one_line(exc)})") from None
+        raise TaskFileError(f"{what} {path}: not a task file of this format ({one_line(exc)})") from None
     items = {entry.task_id: item for entry, item in zip(entries, data["tasks"])}
     if len(items) != len(entries):
         raise TaskFileError(f"{what} {path}: task ids given more than once")
@@ -215,7 +211,7 @@ def _packaged() -> tuple[TaskIndex, Lazily[OwnTask]]:
         try:
             return OwnTask.model_validate(items[task_id])
         except ValidationError as exc:
-            raise TaskFileError(f"{what} {path}: task {task_id}: {_one_line(exc)}") from None
+            raise TaskFileError(f"{what} {path}: task {task_id}: {one_line(exc)}") from None
 
     tasks = Lazily(items, task)
     plays = Lazily(items, lambda task_id: [tasks[task_id].play()])

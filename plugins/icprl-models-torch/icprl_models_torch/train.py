@@ -4,10 +4,10 @@ L_WM = BCE(p̂_succ, y) with p̂_succ the expectation over the p_succ bins (mode
 its VLM's text prediction; this network has no text decoder, so that term does not apply here (the transformers
 backend trains it). `members=M` trains M networks alike, member m from seed + m (member m is the network
 `seed=seed+m` would train, with held-out data given), saved as one ensemble whose card gives each member's held-out
-figures beside the ensemble's. Several datasets train one model: `--data` and `more_data=PATH,PATH,...` (one per env, say); a
-task found in two of them is refused, so no task counts twice. Held-out tasks (`heldout_data=PATH[,PATH...]`, which
-must share no task with the training data, else a share of the tasks) give accuracy and AUROC per env; the weights go
-to safetensors with a model card that says how to rebuild them.
+figures beside the ensemble's. Several datasets train one model: `--data` and `more_data=PATH,PATH,...` (one per env,
+say); a task found in two of them is refused, so no task counts twice. Held-out tasks (`heldout_data=PATH[,PATH...]`,
+which must share no task with the training data, else a share of the tasks) give accuracy and AUROC per env; the
+weights go to safetensors with a model card that says how to rebuild them.
 """
 
 from __future__ import annotations

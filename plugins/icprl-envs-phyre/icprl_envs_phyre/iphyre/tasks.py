@@ -12,10 +12,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, model_validator
 
 from icprl_core.tasks import TaskFileError, TaskIndex, read_json_file
-from icprl_core.validation import first_error
+from icprl_core.validation import one_line
 from icprl_envs_phyre.iphyre.codec import IPhyreCodec
 from icprl_envs_phyre.iphyre.game import Click, Game, GameParams
 
@@ -142,13 +142,7 @@ def load_task_file(path: str | Path) -> GameSet:
     try:
         return parse_task_file(data)
     except ValueError as exc:
-        raise TaskFileError(f"task file {path}: {_one_line(exc)}") from None
-
-
-def _one_line(exc: ValueError) -> str:
-    if isinstance(exc, ValidationError):
-        return first_error(exc)
-    return str(exc).splitlines()[0]
+        raise TaskFileError(f"task file {path}: {one_line(exc)}") from None
 
 
 @cache
