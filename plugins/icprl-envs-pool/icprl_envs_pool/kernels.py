@@ -7,8 +7,8 @@ like: Python's `math.hypot` (CPython's own correctly rounded algorithm, not libm
 calls), `numpy.float64 ** 2` (libm's `pow`, not `x * x`), and `(k, 2) @ (2,)` (OpenBLAS's gemv, which fuses a
 multiply-add from two rows on). The quartics' roots stay with `numpy.linalg.eigvals` (LAPACK), called on the batch the
 kernels build. `AVAILABLE` is False (and the numpy path runs) where numba is missing or where this machine's numpy does
-not compute the gemv as emulated here (`_probe_gemv`). Compiled once per machine: `cache=True` keeps the machine code
-in `__pycache__`.
+not compute the gemv as emulated here (`_probe_gemv`). Compiled once per machine: the machine code is cached in the
+user's cache folder (`cache_dir`).
 """
 
 from __future__ import annotations
@@ -32,8 +32,27 @@ _EPS_T = 1e-9
 AVAILABLE = False
 REASON = "numba is not installed"
 
+
+def cache_dir() -> str:
+    """Where the compiled kernels are kept: the user's NUMBA_CACHE_DIR where one is set, else `icprl/numba` in the
+    user's cache folder; never the package's own `__pycache__`, whose files pip does not uninstall (a folder of them
+    left in site-packages shadows a later editable install of the plugin as an empty namespace package)."""
+    if numba is not None and numba.config.CACHE_DIR:
+        return numba.config.CACHE_DIR
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(root, "icprl", "numba")
+
+
 if numba is not None:
-    _jit = numba.njit(cache=True, error_model="numpy")  # IEEE division (inf, nan) as numpy does, no fastmath
+
+    def _jit(function):
+        """numba.njit with IEEE division (inf, nan) as numpy does, no fastmath, cached in `cache_dir()` (numba picks a
+        function's cache folder when it is decorated, from its config)."""
+        saved, numba.config.CACHE_DIR = numba.config.CACHE_DIR, cache_dir()
+        try:
+            return numba.njit(cache=True, error_model="numpy")(function)
+        finally:
+            numba.config.CACHE_DIR = saved
 
     @intrinsic
     def _fma(typingctx, a, b, c):

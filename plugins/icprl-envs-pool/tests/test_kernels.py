@@ -3,8 +3,10 @@ package working where numba is missing."""
 
 import json
 import math
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,3 +84,21 @@ def test_without_numba_the_numpy_path_runs():
     here = BallSystem(default_physics(), {"cue": (0.3, 0.4), "1": (0.5, 1.4), "9": (0.52, 1.5)})
     here.strike(6.0, 78.0, 0.2, -0.3)
     assert len(here.simulate().events) == n_events and here.r.tolist() == r
+
+
+@pytest.mark.skipif(not kernels.AVAILABLE, reason=kernels.REASON)
+def test_the_compiled_kernels_are_cached_outside_the_package(tmp_path):
+    """In the user's cache folder (here XDG_CACHE_HOME), never in the package's `__pycache__`: pip does not uninstall
+    those files, and a folder of them left in site-packages hides a later editable install of the plugin."""
+    package = Path(kernels.__file__).parent / "__pycache__"
+    before = set(package.glob("kernels.*.nb*"))
+    code = "from icprl_envs_pool import kernels; print(kernels.AVAILABLE, kernels.cache_dir())"
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"XDG_CACHE_HOME": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split() == ["True", str(tmp_path / "icprl" / "numba")]
+    assert list((tmp_path / "icprl" / "numba").glob("*/kernels.*.nbi"))  # the import compiles the gemv probe
+    assert set(package.glob("kernels.*.nb*")) == before
+    user = tmp_path / "mine"
+    env |= {"NUMBA_CACHE_DIR": str(user), "ICPRL_POOL_NUMBA": "0"}  # numba's own setting wins (0: compile nothing)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.split() == ["False", str(user)]
