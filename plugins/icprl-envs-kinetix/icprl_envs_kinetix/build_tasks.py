@@ -27,7 +27,7 @@ from icprl_envs_kinetix.tasks import OWN_DATA
 SEED = 20260213
 RANDOM_ROLLOUTS = 12
 MAX_RANDOM_RATE = 0.5
-PER_TEMPLATE = {"test": 12, "train": 3}
+PER_TEMPLATE = {"test": 12, "train": 15}
 MAX_TRIES = 150  # candidates drawn per template and split before giving up on it
 FLOOR_TOP = 0.4
 FIXED, DYNAMIC = True, False
@@ -327,38 +327,62 @@ def try_candidate(level: Level, seed: int) -> dict | None:
 def build(templates: list[str] | None = None, cache: Path | None = None, log: Callable[[str], None] = print) -> dict:
     """The whole task file (deterministic in SEED). `cache` (JSON lines of tried candidates) makes a run resumable, and
     runs over disjoint `templates` can share nothing but the cache format, so they parallelize."""
+    tried = _read_cache(cache)
+    tasks = [task for name in templates or list(TEMPLATES) for split in PER_TEMPLATE
+             for task in template_tasks(name, split, tried, cache, log)]
+    return _task_file(tasks)
+
+
+def with_train(data: dict, cache: Path | None = None, log: Callable[[str], None] = print) -> dict:
+    """The task file with its train tasks made afresh (PER_TEMPLATE["train"] per template) and its test tasks as they
+    are: the train candidates' seeds are apart from the test ones', and the first n train tasks of a template are the
+    same whatever the count, so a larger train split only adds tasks."""
+    tried = _read_cache(cache)
+    test = [task for task in data["tasks"] if task["split"] != "train"]
+    return _task_file(test + [task for name in TEMPLATES for task in template_tasks(name, "train", tried, cache, log)])
+
+
+def template_tasks(name: str, split: str, tried: dict[str, dict | None], cache: Path | None,
+                   log: Callable[[str], None]) -> list[dict]:
+    """The split's tasks of one template: the first PER_TEMPLATE[split] candidates kept, drawn from seeds that depend
+    on the template and the split alone (so runs over disjoint templates or splits parallelize)."""
+    t_index = list(TEMPLATES).index(name)  # seeds depend on the template, not on which ones this run builds
+    s_index = list(PER_TEMPLATE).index(split)
+    size, make = TEMPLATES[name]
+    tasks = []
+    for attempt in range(MAX_TRIES):
+        if len(tasks) == PER_TEMPLATE[split]:
+            break
+        seed = (t_index * 10 + s_index) * 1000 + attempt
+        level = make(np.random.default_rng([SEED, seed]))
+        key = f"{name}:{seed}"
+        if key not in tried:
+            tried[key] = try_candidate(level, seed)
+            if cache is not None:
+                with cache.open("a") as handle:
+                    handle.write(json.dumps({"key": key, "record": tried[key]}) + "\n")
+        record = tried[key]
+        if record is None or record["random_success_rate"] > MAX_RANDOM_RATE:  # a cache from a looser run
+            continue
+        task_id = f"{size}/{name}_{'' if split == 'test' else 'train_'}{len(tasks) + 1:02d}"
+        tasks.append({"task_id": task_id, "template": name, "seed": seed, "split": split,
+                      "level": level.model_dump(mode="json"), **record})
+        log(f"{task_id}: seed {seed}, random {record['random_success_rate']:.2f}, "
+            f"solution {len(record['solution'])} decisions")
+    log(f"{name} {split}: kept {len(tasks)}/{PER_TEMPLATE[split]}")
+    return tasks
+
+
+def _read_cache(cache: Path | None) -> dict[str, dict | None]:
     tried: dict[str, dict | None] = {}
     if cache is not None and cache.exists():
         for line in cache.read_text().splitlines():
             entry = json.loads(line)
             tried[entry["key"]] = entry["record"]
-    tasks = []
-    for name in templates or list(TEMPLATES):
-        t_index = list(TEMPLATES).index(name)  # seeds depend on the template, not on which ones this run builds
-        size, make = TEMPLATES[name]
-        for s_index, (split, wanted) in enumerate(PER_TEMPLATE.items()):
-            kept = 0
-            for attempt in range(MAX_TRIES):
-                if kept == wanted:
-                    break
-                seed = (t_index * 10 + s_index) * 1000 + attempt
-                level = make(np.random.default_rng([SEED, seed]))
-                key = f"{name}:{seed}"
-                if key not in tried:
-                    tried[key] = try_candidate(level, seed)
-                    if cache is not None:
-                        with cache.open("a") as handle:
-                            handle.write(json.dumps({"key": key, "record": tried[key]}) + "\n")
-                record = tried[key]
-                if record is None or record["random_success_rate"] > MAX_RANDOM_RATE:  # a cache from a looser run
-                    continue
-                kept += 1
-                task_id = f"{size}/{name}_{'' if split == 'test' else 'train_'}{kept:02d}"
-                tasks.append({"task_id": task_id, "template": name, "seed": seed, "split": split,
-                              "level": level.model_dump(mode="json"), **record})
-                log(f"{task_id}: seed {seed}, random {record['random_success_rate']:.2f}, "
-                    f"solution {len(record['solution'])} decisions")
-            log(f"{name} {split}: kept {kept}/{wanted}")
+    return tried
+
+
+def _task_file(tasks: list[dict]) -> dict:
     return {
         "generator": {"module": __name__, "seed": SEED, "random_rollouts": RANDOM_ROLLOUTS,
                       "max_random_rate": MAX_RANDOM_RATE, "per_template": PER_TEMPLATE},
@@ -371,8 +395,13 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / OWN_DATA)
     parser.add_argument("--template", action="append", help="only these templates (for a quick look)")
     parser.add_argument("--cache", type=Path, help="JSON-lines cache of tried candidates: resume where a run stopped")
+    parser.add_argument("--train-only", action="store_true",
+                        help="make only the train tasks, into the --out file, keeping its test tasks as they are")
     args = parser.parse_args()
-    data = build(args.template, args.cache)
+    if args.train_only:
+        data = with_train(json.loads(gzip.decompress(args.out.read_bytes())), args.cache)
+    else:
+        data = build(args.template, args.cache)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_bytes(gzip.compress(json.dumps(data, separators=(",", ":")).encode(), mtime=0))
     print(f"wrote {len(data['tasks'])} tasks to {args.out}")

@@ -18,7 +18,8 @@ from icprl_envs_kinetix import tasks as tasks_module
 from icprl_envs_kinetix.tasks import OwnLevels
 
 # published figures depend on these orders: the same seeds must give the same records
-ORDER_DIGEST = "849f92e15a1ce73a"
+TEST_ORDER_DIGEST = "576a9c9125d24aa5"
+TRAIN_ORDER_DIGEST = "8426310ec773722c"
 
 
 @pytest.fixture(scope="module")
@@ -38,10 +39,11 @@ def test_official_levels_conform(level_dir):
 def test_own_splits_keep_their_sizes_and_order(env):
     test, train = env.task_ids("test"), env.task_ids("train")
     assert env.tasks.splits == ("test", "train")
-    assert (len(test), len(train)) == (77, 21)
+    assert (len(test), len(train)) == (77, 94)
     assert test[:4] == ["s/thrust_hop_01", "m/side_thrusters_01", "l/lander_01", "s/one_wheel_01"]
     assert train[:3] == ["s/thrust_hop_train_01", "m/side_thrusters_train_01", "l/lander_train_01"]
-    assert hashlib.sha256("\n".join([*test, "--", *train]).encode()).hexdigest()[:16] == ORDER_DIGEST
+    assert hashlib.sha256("\n".join(test).encode()).hexdigest()[:16] == TEST_ORDER_DIGEST
+    assert hashlib.sha256("\n".join(train).encode()).hexdigest()[:16] == TRAIN_ORDER_DIGEST
 
 
 def test_unknown_split_names_the_splits_there_are(env):

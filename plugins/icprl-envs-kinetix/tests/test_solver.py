@@ -1,6 +1,9 @@
 """The solver and the generator's filter: found solutions replay to success; trivial levels are refused."""
 
+import gzip
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -39,3 +42,45 @@ def test_generator_refuses_a_level_that_random_play_wins_too_often():
     rollouts = random_rollouts(level, codec_for_level(level), np.random.default_rng(0), 12)
     assert sum(r.event == EVENT_GOAL for _, r in rollouts) > MAX_RANDOM_RATE * 12
     assert try_candidate(level, seed=0) is None
+
+
+def _shipped():
+    from icprl_envs_kinetix import build_tasks
+
+    return json.loads(gzip.decompress(Path(build_tasks.__file__).with_name("data").joinpath("levels.json.gz")
+                                      .read_bytes()))
+
+
+def test_a_train_task_is_remade_from_its_seed_as_shipped(monkeypatch):
+    from icprl_envs_kinetix import build_tasks
+
+    monkeypatch.setitem(build_tasks.PER_TEMPLATE, "train", 1)
+    made = build_tasks.template_tasks("two_link_arm", "train", {}, None, log=lambda line: None)
+    shipped = {task["task_id"]: task for task in _shipped()["tasks"]}
+    assert [task["task_id"] for task in made] == ["m/two_link_arm_train_01"]
+    assert made[0] == shipped["m/two_link_arm_train_01"]
+
+
+def test_train_only_keeps_the_test_tasks_and_only_adds_train_ones(monkeypatch, tmp_path):
+    """`--train-only` with fewer train tasks per template: the test tasks byte for byte, the train ones a prefix of
+    the shipped ones (a cache of the shipped records stands in for the solver)."""
+    from icprl_envs_kinetix import build_tasks
+
+    data = _shipped()
+    cache = tmp_path / "cache.jsonl"
+    firsts = {}
+    for task in data["tasks"]:
+        if task["split"] == "train":
+            firsts.setdefault(task["template"], task)
+    with cache.open("w") as handle:
+        for name, task in firsts.items():
+            base = (list(build_tasks.TEMPLATES).index(name) * 10 + 1) * 1000
+            for seed in range(base, task["seed"] + 1):
+                record = {k: task[k] for k in ("solution", "solution_steps", "random_success_rate")}
+                handle.write(json.dumps({"key": f"{name}:{seed}", "record": record if seed == task["seed"] else None})
+                             + "\n")
+    monkeypatch.setitem(build_tasks.PER_TEMPLATE, "train", 1)
+    made = build_tasks.with_train(data, cache, log=lambda line: None)
+    assert [t for t in made["tasks"] if t["split"] == "test"] == [t for t in data["tasks"] if t["split"] == "test"]
+    assert [t for t in made["tasks"] if t["split"] == "train"] == list(firsts.values())
+    assert made["generator"]["per_template"] == {"test": 12, "train": 1}
