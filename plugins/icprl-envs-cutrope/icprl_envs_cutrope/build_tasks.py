@@ -41,7 +41,7 @@ from icprl_envs_cutrope.tasks import TASK_FILE, read_task_set
 
 SEED = 20260
 TRAIN_SEED = SEED + 1  # the train levels' candidates: other seeds than any test level's
-TRAIN_PER_FAMILY = 8  # 40 train levels
+TRAIN_PER_FAMILY = 40  # 200 train levels
 FAMILIES = (1, 2, 3, 4, 5)  # the layouts' mechanics: pins, bubbles, active pins, air cushions, all together
 BOX_SIZES = {1: 18, 2: 18, 3: 18, 4: 17, 5: 17}  # 88 levels, as DeepPHY played
 # The MOCK success rate each box aims at: rising difficulty, weighted mean 11.2 % (the paper's 11.36 %), the steps
