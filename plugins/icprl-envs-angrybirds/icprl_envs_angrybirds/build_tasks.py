@@ -48,7 +48,7 @@ FIELD = (0.0, 7.6)  # x range of structure centres
 MIN_SEPARATION = 1.9
 SEED_BASE = {"1": 10_000, "2": 20_000}
 SOLVER_CALLS = 2
-TRAIN = {"1": 18, "2": 12}
+TRAIN = {"1": 90, "2": 60}
 TRAIN_SEED_BASE = {"1": 30_000, "2": 40_000}  # test candidates come from SEED_BASE on, far below
 
 
