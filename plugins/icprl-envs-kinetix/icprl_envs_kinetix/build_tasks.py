@@ -336,10 +336,15 @@ def build(templates: list[str] | None = None, cache: Path | None = None, log: Ca
 def with_train(data: dict, cache: Path | None = None, log: Callable[[str], None] = print) -> dict:
     """The task file with its train tasks made afresh (PER_TEMPLATE["train"] per template) and its test tasks as they
     are: the train candidates' seeds are apart from the test ones', and the first n train tasks of a template are the
-    same whatever the count, so a larger train split only adds tasks."""
+    same whatever the count, so a larger train split only adds tasks. Tasks are in `build`'s order (per template, its
+    test tasks, then its train ones), so the file is the one a whole build writes."""
     tried = _read_cache(cache)
-    test = [task for task in data["tasks"] if task["split"] != "train"]
-    return _task_file(test + [task for name in TEMPLATES for task in template_tasks(name, "train", tried, cache, log)])
+    test: dict[str, list[dict]] = {}
+    for task in data["tasks"]:
+        if task["split"] != "train":
+            test.setdefault(task["template"], []).append(task)
+    return _task_file([task for name in TEMPLATES
+                       for task in (*test.get(name, []), *template_tasks(name, "train", tried, cache, log))])
 
 
 def template_tasks(name: str, split: str, tried: dict[str, dict | None], cache: Path | None,

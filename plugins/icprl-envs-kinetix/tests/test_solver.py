@@ -62,8 +62,8 @@ def test_a_train_task_is_remade_from_its_seed_as_shipped(monkeypatch):
 
 
 def test_train_only_keeps_the_test_tasks_and_only_adds_train_ones(monkeypatch, tmp_path):
-    """`--train-only` with fewer train tasks per template: the test tasks byte for byte, the train ones a prefix of
-    the shipped ones (a cache of the shipped records stands in for the solver)."""
+    """`--train-only` with fewer train tasks per template: the test tasks as they are, the train ones a prefix of the
+    shipped ones, in a whole build's order (a cache of the shipped records stands in for the solver)."""
     from icprl_envs_kinetix import build_tasks
 
     data = _shipped()
@@ -81,6 +81,7 @@ def test_train_only_keeps_the_test_tasks_and_only_adds_train_ones(monkeypatch, t
                              + "\n")
     monkeypatch.setitem(build_tasks.PER_TEMPLATE, "train", 1)
     made = build_tasks.with_train(data, cache, log=lambda line: None)
-    assert [t for t in made["tasks"] if t["split"] == "test"] == [t for t in data["tasks"] if t["split"] == "test"]
-    assert [t for t in made["tasks"] if t["split"] == "train"] == list(firsts.values())
+    test = [t for t in data["tasks"] if t["split"] == "test"]
+    assert made["tasks"] == [t for name in build_tasks.TEMPLATES  # in a whole build's order: per template, test first
+                             for t in (*[t for t in test if t["template"] == name], firsts[name])]
     assert made["generator"]["per_template"] == {"test": 12, "train": 1}
