@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from icprl_core.tasks import read_json_file
+
 from icprl_envs_kinetix.codec import codec_for_level
 from icprl_envs_kinetix.level import Level
 from icprl_envs_kinetix.physics import EVENT_GOAL
@@ -404,7 +406,7 @@ def main() -> None:
                         help="make only the train tasks, into the --out file, keeping its test tasks as they are")
     args = parser.parse_args()
     if args.train_only:
-        data = with_train(json.loads(gzip.decompress(args.out.read_bytes())), args.cache)
+        data = with_train(read_json_file(args.out), args.cache)
     else:
         data = build(args.template, args.cache)
     args.out.parent.mkdir(parents=True, exist_ok=True)

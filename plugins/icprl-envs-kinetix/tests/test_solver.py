@@ -1,12 +1,12 @@
 """The solver and the generator's filter: found solutions replay to success; trivial levels are refused."""
 
-import gzip
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
+from icprl_core.tasks import read_json_file
+from icprl_envs_kinetix import tasks
 from icprl_envs_kinetix.build_tasks import BLUE, FIXED, GREEN, MAX_RANDOM_RATE, LevelBuilder, try_candidate
 from icprl_envs_kinetix.codec import codec_for_level
 from icprl_envs_kinetix.physics import EVENT_GOAL
@@ -45,10 +45,8 @@ def test_generator_refuses_a_level_that_random_play_wins_too_often():
 
 
 def _shipped():
-    from icprl_envs_kinetix import build_tasks
-
-    return json.loads(gzip.decompress(Path(build_tasks.__file__).with_name("data").joinpath("levels.json.gz")
-                                      .read_bytes()))
+    with tasks._packaged_path() as path:  # the raw file: --train-only reads and writes it as it is
+        return read_json_file(path)
 
 
 def test_a_train_task_is_remade_from_its_seed_as_shipped(monkeypatch):
