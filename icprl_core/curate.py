@@ -45,6 +45,7 @@ from pydantic import BaseModel, Field
 
 from icprl_core.env import act, start
 from icprl_core.plugins import registry
+from icprl_core.protocols import EnumerableCodec
 from icprl_core.results import atomic_write
 from icprl_core.seeds import derive_seed
 
@@ -140,7 +141,7 @@ def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, 
             alone + [text for text in longer if simulate_label(env, task_id, text, prefix)["solved"]]))
     if not found:
         replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes)
-        space = env.codec.actions() if hasattr(env.codec, "actions") else None
+        space = env.codec.actions() if isinstance(env.codec, EnumerableCodec) else None
         if space is None or len(space) > MAX_ENUMERATION:
             space = [env.codec.sample(rng) for _ in range(tries)]
         texts = dict.fromkeys(env.codec.format(a) for a in space)

@@ -52,6 +52,18 @@ class ActionCodec(Protocol):
 
 
 @runtime_checkable
+class EnumerableCodec(Protocol):
+    """An ActionCodec that can list its whole discretized space (PHYRE's 512 cells, Pooltool's 27 shots, a Kinetix
+    level's or a Cut the Rope scene's actions). Optional: where a codec lists it, curation enumerates solving actions
+    from it and the torch policy scores all of it (each up to its own size limit); elsewhere both draw `sample`. A
+    codec that reads the live state lists the actions of that state. The conformance kit checks that the list is
+    distinct, canonical and holds what `sample` draws."""
+
+    def actions(self) -> list[Action]:
+        """Every action of the discretized space, each once, in a fixed order."""
+
+
+@runtime_checkable
 class TaskSet(Protocol):
     """An env's tasks (`icprl_core.tasks.TaskIndex` is the ready one): splits, ids, recorded solving plays."""
 

@@ -3,7 +3,8 @@
 It runs gymnasium's `check_env`, then the contract of `icprl_core.protocols.Environment` and `TaskSet`: splits with
 unique ids in an order that is the same in another process, `UnknownSplit` and `UnknownTask` for what is not there,
 prompts filled for the task in hand (the action format a model is told is the codec's `instructions` for that task,
-no `$placeholder` left), a canonical `format`, distinct `neighbors`, MOCK answers that parse or fail as
+no `$placeholder` left), a canonical `format`, distinct `neighbors`, an `EnumerableCodec`'s list of actions distinct,
+canonical and holding what `sample` draws, MOCK answers that parse or fail as
 `InvalidAction`, hostile answers refused quickly and never run, `snapshot()`/`restore()` and the same seed
 reproducing an outcome, and every recorded solving play solving. It returns what it checked, or raises
 `ConformanceError` listing every failure, one line each.
@@ -22,6 +23,7 @@ import sys
 import tempfile
 import time
 import warnings
+from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,13 +34,14 @@ import numpy as np
 from icprl_core.env import act, start
 from icprl_core.models import BenchmarkProtocol, DecisionRequest, WorldModelQuery
 from icprl_core.prompting import unfilled_placeholders, vla_prompt, wm_prompt
-from icprl_core.protocols import InvalidAction
+from icprl_core.protocols import EnumerableCodec, InvalidAction
 from icprl_core.tasks import UnknownSplit, UnknownTask
 
 HOSTILE_SECONDS = 2.0
 MOCK_SAMPLES = 200
 MOCK_TOLERANCE = 0.1
 SAMPLES_PER_TASK = 8
+LISTED_PARSES = 64  # listed actions parsed back per task, spread over the list (Angry Birds lists 9,191)
 
 
 class ConformanceError(AssertionError):
@@ -255,6 +258,30 @@ def _codec(env, name: str, task_id: str) -> None:
                 _fail(f"distance({text!r}, {codec.format(other)!r}) = {d}: not a positive, symmetric distance")
 
 
+def _actions(env, name: str, task_id: str) -> None:
+    """An enumerable codec's list in this task: each action once, canonical, and what `sample` draws among them."""
+    start(env, task_id, 0)
+    codec = env.codec
+    if not isinstance(codec, EnumerableCodec):
+        return
+    texts = [codec.format(a) for a in codec.actions()]
+    if not texts:
+        _fail("actions() lists no action")
+    listed = set(texts)
+    if len(listed) != len(texts):
+        _fail(f"actions() lists {len(texts)} actions, {len(texts) - len(listed)} of them twice "
+              f"(first: {next(t for t, n in Counter(texts).items() if n > 1)!r})")
+    for text in texts[:: max(1, len(texts) // LISTED_PARSES)]:
+        again = codec.format(codec.parse(text))
+        if again != text:
+            _fail(f"actions() lists {text!r}, which parses back as {again!r}")
+    rng = np.random.default_rng(2)
+    for _ in range(SAMPLES_PER_TASK):
+        text = codec.format(codec.sample(rng))
+        if text not in listed:
+            _fail(f"sample drew {text!r}, which actions() does not list")
+
+
 def _mock(env, name: str, task_id: str) -> None:
     start(env, task_id, 0)
     rng = np.random.default_rng(2)
@@ -319,7 +346,7 @@ def _solutions(env, name: str, task_id: str) -> None:
             _fail(f"recorded solving play {list(play)} does not solve the task")
 
 
-TASK_CHECKS = [("prompts", _prompts), ("codec", _codec), ("mock", _mock), ("replay", _replay),
+TASK_CHECKS = [("prompts", _prompts), ("codec", _codec), ("actions", _actions), ("mock", _mock), ("replay", _replay),
                ("solutions", _solutions)]
 
 

@@ -48,11 +48,32 @@ class NonCanonical(TossEnv):
     codec = LooseFormat()
 
 
+class ListsTwice(TossCodec):
+    def actions(self):
+        return super().actions() + super().actions()[:1]
+
+
+class ListsTooFew(TossCodec):
+    def actions(self):  # sample draws powers 1-5
+        return [a for a in super().actions() if a.power < 5]
+
+
+class RepeatedList(TossEnv):
+    codec = ListsTwice()
+
+
+class ShortList(TossEnv):
+    codec = ListsTooFew()
+
+
 @pytest.mark.parametrize("broken, expected", [
     (UnfilledPrompt, "prompts [test toss-01]: ConformanceError: unfilled placeholders after reset: "
                      "{'action_format': ['max_index']}"),
     (SplitAsValueError, "unknown split: ConformanceError: an unknown split raised ValueError"),
     (NonCanonical, "codec [test toss-01]: InvalidAction: expected 'Angle: A, Power: P', got 'Power: "),
+    (RepeatedList, "actions [test toss-01]: ConformanceError: actions() lists 26 actions, 1 of them twice "
+                   "(first: 'Angle: 15, Power: 1')"),
+    (ShortList, "actions [test toss-01]: ConformanceError: sample drew 'Angle: "),
 ])
 def test_the_kit_catches_a_broken_env(broken, expected):
     with pytest.raises(ConformanceError) as caught:

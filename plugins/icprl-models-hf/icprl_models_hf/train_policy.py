@@ -27,6 +27,7 @@ from icprl_core.agent import Agent
 from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, EpisodeRecord, SearchConfig
 from icprl_core.plugins import registry
 from icprl_core.prompting import vla_prompt
+from icprl_core.protocols import EnumerableCodec
 from icprl_core.runner import decision_id, drive, play_episode
 from icprl_core.seeds import derive_seed
 from icprl_models_hf.chat import ChatModel, Encoded
@@ -81,7 +82,7 @@ class RolloutPolicy:
         if not self.config.constrain_to_actions:
             return None
         if request.env not in self._choices:
-            if not hasattr(request.codec, "actions"):
+            if not isinstance(request.codec, EnumerableCodec):
                 raise ValueError(f"{request.env}'s codec does not enumerate its actions; drop constrain_to_actions")
             texts = [request.codec.format(a) for a in request.codec.actions()]
             self._choices[request.env] = [self.chat.reply_ids(t, finished=True) for t in texts]

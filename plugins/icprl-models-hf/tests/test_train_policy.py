@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -13,7 +14,7 @@ from icprl_core.cli import cli
 from icprl_core.prompting import Prompt
 from icprl_models_hf.chat import ChatModel
 from icprl_models_hf.grpo import grpo_loss
-from icprl_models_hf.train_policy import GRPOConfig, Turn, token_logprobs, train_policy
+from icprl_models_hf.train_policy import GRPOConfig, RolloutPolicy, Turn, token_logprobs, train_policy
 
 
 def test_constrained_sampling_only_writes_the_given_choices(chat_model):
@@ -23,6 +24,13 @@ def test_constrained_sampling_only_writes_the_given_choices(chat_model):
     out = chat_model.generate_ids([prompt], n=6, temperature=1.0, top_p=1.0, max_new_tokens=30, seeds=[0], choices=ids)
     texts = {chat_model.tokenizer.decode(row) for row in out[0]}
     assert texts <= set(choices)
+
+
+def test_constrained_sampling_refuses_a_codec_that_lists_no_actions(chat_model, tiny_model_path, toss):
+    policy = RolloutPolicy(chat_model, GRPOConfig(envs=[toss], model=str(tiny_model_path), constrain_to_actions=True))
+    unlisted = SimpleNamespace(format=str, parse=str)  # I-PHYRE's click times, say: no actions()
+    with pytest.raises(ValueError, match="iphyre's codec does not enumerate its actions; drop constrain_to_actions"):
+        policy.choices(SimpleNamespace(env="iphyre", codec=unlisted))
 
 
 def test_token_logprobs_cover_the_policy_tokens_only(chat_model):

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 
 from icprl_core.models import DecisionRequest
-from icprl_core.protocols import ActionCodec, InvalidAction
+from icprl_core.protocols import ActionCodec, EnumerableCodec, InvalidAction
 from icprl_models_torch.model import expected_p
 from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel
 
@@ -54,7 +54,7 @@ class TorchPolicy:
     def pool(self, request: DecisionRequest, rng: np.random.Generator) -> list[str]:
         """The decision's candidate texts, distinct, minus those near an earlier failed attempt from the same start."""
         codec: ActionCodec = request.codec
-        space = codec.actions() if hasattr(codec, "actions") else None
+        space = codec.actions() if isinstance(codec, EnumerableCodec) else None
         if space is None or len(space) > self.candidates:
             space = [codec.sample(rng) for _ in range(self.candidates)]
         actions = list({codec.format(a): a for a in space}.items())
