@@ -1,14 +1,17 @@
 """How much of the torch agent's figure is its training seed: a torch world-model checkpoint's own recipe (its data,
-held-out data and train-wm options, read from its config.json) retrained with other seeds, and the torch policy of
-each model on the envs' test splits. The checkpoint itself is the baseline, run in the same invocation.
+held-out data and train-wm options, read from its config.json) retrained with other seeds, and the agents of
+each model on the envs' test splits: the torch policy alone (`torch`) and, with `--agents torch,torch+torch`, the
+torch policy + the same model as its world model (PUCT, each env's default strategy: agent_comparison.py's
+`torch+torch-all` row). The checkpoint itself is the baseline, run in the same invocation.
 
     python benchmarks/torch_seed_spread.py --root DIR [--model all] [--seeds 1,2] [--envs kinetix,cutrope,iphyre,pooltool]
-                                           [--runs 3] [--workers 2] [--threads 2] [--out DIR]
+                                           [--agents torch[,torch+torch]] [--runs 3] [--workers 2] [--threads 2]
+                                           [--out DIR]
 
 --root holds the curated datasets under the relative paths the checkpoint names (`wm-train/<env>`, `wm-test/<env>`:
-the folder its card's rebuild lines ran in). Printed: per model (seed) and env S.R.@1 and S.R.@K of the torch policy
-alone, then each env's mean and standard deviation over the retrained seeds beside the checkpoint's figure. Training
-uses --threads; the checkpoint's card names the thread count it was trained with.
+the folder its card's rebuild lines ran in). Printed: per agent, model (seed) and env S.R.@1 and S.R.@K, then each
+agent and env's mean and standard deviation over the retrained seeds beside the checkpoint's figure. Training uses
+--threads; the checkpoint's card names the thread count it was trained with.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from pathlib import Path
 
 from icprl_core.bench import BenchConfig, run_bench
 from icprl_core.metrics import last_attempt
-from icprl_core.models import AgentConfig
+from icprl_core.models import AgentConfig, SearchConfig
 from icprl_models_torch import checkpoint
 from icprl_models_torch.train import train_world_model
 
@@ -33,12 +36,27 @@ def recipe(model: str) -> tuple[Path, dict]:
     return path, {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"], **options}
 
 
-def policy_figures(model: Path, envs: list[str], args: argparse.Namespace, out: Path) -> dict[str, tuple[float, float, int]]:
-    """S.R.@1, S.R.@K and K of the torch policy ranking with `model`, per env."""
-    agent = AgentConfig(policy="torch", policy_options={"model": str(model)})
+AGENTS = ("torch", "torch+torch")
+
+
+def agent(label: str, model: Path) -> AgentConfig:
+    """`torch`: the torch policy ranking with `model`; `torch+torch`: that policy and `model` as the world model,
+    with agent_comparison.py's search settings (its `torch+torch-all` row with --torch-all MODEL)."""
+    if label not in AGENTS:
+        raise SystemExit(f"unknown agent {label!r}: choose among {', '.join(AGENTS)}")
+    policy = {"policy": "torch", "policy_options": {"model": str(model)}}
+    if label == "torch":
+        return AgentConfig(**policy)
+    return AgentConfig(**policy, world_model="torch", world_model_options={"model": str(model)}, strategy="auto",
+                       search=SearchConfig(samples=32, budget=32))
+
+
+def figures_of(agent_config: AgentConfig, envs: list[str], args: argparse.Namespace,
+               out: Path) -> dict[str, tuple[float, float, int]]:
+    """S.R.@1, S.R.@K and K of one agent, per env."""
     figures = {}
     for env in envs:
-        config = BenchConfig(envs=[env], split="test", runs=args.runs, workers=args.workers, agent=agent)
+        config = BenchConfig(envs=[env], split="test", runs=args.runs, workers=args.workers, agent=agent_config)
         summary = run_bench(config, out / env)[env]
         k = last_attempt(summary["success_rate_at"])
         figures[env] = (summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k)
@@ -51,6 +69,7 @@ def main() -> None:
     parser.add_argument("--model", default="all", help="a shipped checkpoint's name or a checkpoint folder")
     parser.add_argument("--seeds", default="1,2")
     parser.add_argument("--envs", default="kinetix,cutrope,iphyre,pooltool")
+    parser.add_argument("--agents", default="torch", help=f"comma-separated, among {', '.join(AGENTS)}")
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--threads", type=int, default=2)
@@ -58,6 +77,9 @@ def main() -> None:
     args = parser.parse_args()
     out = args.out or Path(tempfile.mkdtemp(prefix="icprl-seeds-"))
     envs = [e for e in args.envs.split(",") if e]
+    labels = [a for a in args.agents.split(",") if a]
+    for label in labels:
+        agent(label, Path("."))  # an unknown agent is refused before any training
     path, options = recipe(args.model)
     data = options.pop("data")
     root = args.root.resolve()
@@ -68,16 +90,19 @@ def main() -> None:
         folder = out / f"seed{seed}"
         train_world_model(root / data, folder / "model", seed=seed, threads=args.threads, **options)
         models.append((f"seed {seed}", folder / "model"))
-    rows = [(label, policy_figures(model, envs, args, out / label.replace(" ", "_"))) for label, model in models]
-    print(f"torch policy, test splits, {args.runs} runs; checkpoint {path}, and its recipe retrained from {root}")
-    for label, figures in rows:
-        cells = "   ".join(f"{env} {100 * a:5.2f}/{100 * b:5.2f}%@{k}" for env, (a, b, k) in figures.items())
-        print(f"  {label:<10} {cells}")
-    for env in envs:
-        last = [figures[env][1] for _, figures in rows[1:]]
-        spread = f"{100 * statistics.mean(last):.2f} ± {100 * statistics.stdev(last):.2f}" if len(last) > 1 else "n/a"
-        print(f"  {env}: S.R. at the last attempt, checkpoint {100 * rows[0][1][env][1]:.2f}%, "
-              f"retrained seeds {spread}%")
+    print(f"test splits, {args.runs} runs; checkpoint {path}, and its recipe retrained from {root}")
+    for name in labels:
+        rows = [(label, figures_of(agent(name, model), envs, args, out / name / label.replace(" ", "_")))
+                for label, model in models]
+        print(f"{name}:")
+        for label, figures in rows:
+            cells = "   ".join(f"{env} {100 * a:5.2f}/{100 * b:5.2f}%@{k}" for env, (a, b, k) in figures.items())
+            print(f"  {label:<10} {cells}", flush=True)
+        for env in envs:
+            last = [figures[env][1] for _, figures in rows[1:]]
+            spread = f"{100 * statistics.mean(last):.2f} ± {100 * statistics.stdev(last):.2f}%" if len(last) > 1 else "n/a"
+            print(f"  {env}: S.R. at the last attempt, checkpoint {100 * rows[0][1][env][1]:.2f}%, "
+                  f"retrained seeds {spread}", flush=True)
 
 
 if __name__ == "__main__":
