@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from icprl_core.tasks import read_json_file
 from icprl_envs_angrybirds.codec import AngryBirdsCodec, Shot
 from icprl_envs_angrybirds.levels import Level, LevelObject
 from icprl_envs_angrybirds.objects import catalog
@@ -296,7 +297,7 @@ def main() -> None:
                         help="generate only the train levels into --out, keeping its test levels as they are")
     args = parser.parse_args()
     if args.train_only:
-        data = with_train(json.loads(gzip.decompress(args.out.read_bytes())))
+        data = with_train(read_json_file(args.out))
         _write(args.out, data)
     else:
         data = build(args.candidates, args.cache, args.out)

@@ -2,7 +2,7 @@
 each with a recorded solution.
 
     nice -n 15 python -m icprl_envs_cutrope.build_tasks [--cache FILE] [--seeds A:B]   # the test set, then train
-    nice -n 15 python -m icprl_envs_cutrope.build_tasks --train   # only the train levels, into the existing file
+    nice -n 15 python -m icprl_envs_cutrope.build_tasks --train-only   # only the train levels, into the existing file
 
 Deterministic and seeded: candidate k of family f is built from `numpy.random.default_rng([SEED, f, k])` alone, so
 the candidates can be made in any order, in parallel (`--seeds`), and resumed from the cache (one JSON line each).
@@ -16,7 +16,7 @@ by that rate, into the boxes. Every budget is a count, never a time, so the resu
 
 The train split (`train_levels`) is made by the same generator on other seeds (TRAIN_SEED): per family the first
 TRAIN_PER_FAMILY kept candidates the solver solves, with no tiering by MOCK rate, so that training never sees a test
-level. `--train` makes only these (half a minute, against the test set's 17.6) and replaces the file's train levels.
+level. `--train-only` makes only these (half a minute, against the test set's 17.6) and replaces the file's train levels.
 """
 
 from __future__ import annotations
@@ -377,10 +377,10 @@ def main() -> None:
     )
     parser.add_argument("--max-candidates", type=int, default=1600, help="candidates tried per family at most")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / TASK_FILE)
-    parser.add_argument("--train", action="store_true", help="only make the train levels, into the --out file")
+    parser.add_argument("--train-only", action="store_true", help="only make the train levels, into the --out file")
     parser.add_argument("--train-per-family", type=int, default=TRAIN_PER_FAMILY, help="train levels per family")
     args = parser.parse_args()
-    if args.train:
+    if args.train_only:
         task_set = read_task_set(args.out)
     else:
         seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None
