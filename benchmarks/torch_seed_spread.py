@@ -11,7 +11,9 @@ torch policy + the same model as its world model (PUCT, each env's default strat
 --root holds the curated datasets under the relative paths the checkpoint names (`wm-train/<env>`, `wm-test/<env>`:
 the folder its card's rebuild lines ran in). Printed: per agent, model (seed) and env S.R.@1 and S.R.@K, then each
 agent and env's mean and standard deviation over the retrained seeds beside the checkpoint's figure. Training uses
---threads; the checkpoint's card names the thread count it was trained with.
+--threads; the checkpoint's card names the thread count it was trained with. An --out of an earlier invocation keeps
+its trained seeds: a seed whose model is there, trained on the same recipe, is not trained again (another --envs or
+--agents then costs no training).
 """
 
 from __future__ import annotations
@@ -51,6 +53,18 @@ def agent(label: str, model: Path) -> AgentConfig:
                        search=SearchConfig(samples=32, budget=32))
 
 
+def trained(folder: Path, seed: int, data: Path, options: dict) -> bool:
+    """Whether `folder` holds the recipe's model at `seed` already (an earlier invocation's)."""
+    try:
+        meta = checkpoint.load(folder)[1]
+    except FileNotFoundError:
+        return False
+    recipe_options = {k: v for k, v in options.items() if k not in ("more_data", "heldout_data")}
+    return (meta["data"] == str(data) and meta["more_data"] == options["more_data"]
+            and meta["heldout_data"] == options["heldout_data"]
+            and {k: v for k, v in meta["options"].items() if k != "threads"} == {**recipe_options, "seed": seed})
+
+
 def figures_of(agent_config: AgentConfig, envs: list[str], args: argparse.Namespace,
                out: Path) -> dict[str, tuple[float, float, int]]:
     """S.R.@1, S.R.@K and K of one agent, per env."""
@@ -87,9 +101,10 @@ def main() -> None:
     options["heldout_data"] = ",".join(str(root / p) for p in options["heldout_data"].split(","))
     models = [("checkpoint", path)]
     for seed in (int(s) for s in args.seeds.split(",") if s):
-        folder = out / f"seed{seed}"
-        train_world_model(root / data, folder / "model", seed=seed, threads=args.threads, **options)
-        models.append((f"seed {seed}", folder / "model"))
+        model = out / f"seed{seed}" / "model"
+        if not trained(model, seed, root / data, options):
+            train_world_model(root / data, model, seed=seed, threads=args.threads, **options)
+        models.append((f"seed {seed}", model))
     print(f"test splits, {args.runs} runs; checkpoint {path}, and its recipe retrained from {root}")
     for name in labels:
         rows = [(label, figures_of(agent(name, model), envs, args, out / name / label.replace(" ", "_")))
