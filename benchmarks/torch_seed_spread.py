@@ -29,6 +29,8 @@ from icprl_core.models import AgentConfig, SearchConfig
 from icprl_models_torch import checkpoint
 from icprl_models_torch.train import train_world_model
 
+AGENTS = ("torch", "torch+torch")
+
 
 def recipe(model: str) -> tuple[Path, dict]:
     """The checkpoint's folder and what train-wm was given: data paths and options (seed and threads left out)."""
@@ -38,14 +40,9 @@ def recipe(model: str) -> tuple[Path, dict]:
     return path, {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"], **options}
 
 
-AGENTS = ("torch", "torch+torch")
-
-
 def agent(label: str, model: Path) -> AgentConfig:
     """`torch`: the torch policy ranking with `model`; `torch+torch`: that policy and `model` as the world model,
     with agent_comparison.py's search settings (its `torch+torch-all` row with --torch-all MODEL)."""
-    if label not in AGENTS:
-        raise SystemExit(f"unknown agent {label!r}: choose among {', '.join(AGENTS)}")
     policy = {"policy": "torch", "policy_options": {"model": str(model)}}
     if label == "torch":
         return AgentConfig(**policy)
@@ -92,8 +89,9 @@ def main() -> None:
     out = args.out or Path(tempfile.mkdtemp(prefix="icprl-seeds-"))
     envs = [e for e in args.envs.split(",") if e]
     labels = [a for a in args.agents.split(",") if a]
-    for label in labels:
-        agent(label, Path("."))  # an unknown agent is refused before any training
+    unknown = [label for label in labels if label not in AGENTS]
+    if unknown:  # refused before any training
+        raise SystemExit(f"unknown agent {unknown[0]!r}: choose among {', '.join(AGENTS)}")
     path, options = recipe(args.model)
     data = options.pop("data")
     root = args.root.resolve()
