@@ -1,0 +1,91 @@
+"""benchmarks/torch_validation_share.py as a user runs it: a tiny recipe of two envs' real curated data, its first
+train tasks of one env held out of every model it trains and compared on, and its refusals before any training."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("icprl_models_torch")
+pytest.importorskip("icprl_envs_cutrope")
+
+SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "torch_validation_share.py"
+HELD = 2
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    """wm-train/cutrope and wm-train/iphyre, a second curation of cutrope, and a tiny model trained on the first two."""
+    from click.testing import CliRunner
+
+    from icprl_core.cli import cli
+    from icprl_models_torch.train import train_world_model
+
+    root = tmp_path_factory.mktemp("validation")
+    for env, seed, folder in (("cutrope", 0, "wm-train"), ("iphyre", 0, "wm-train"), ("cutrope", 1, "wm-alt")):
+        args = ["curate", "--env", env, "--split", "train", "--tasks", "6" if env == "cutrope" else "2",
+                "--cap", "2", "--seed", str(seed), "--no-frames", "--out", str(root / folder / env)]
+        assert CliRunner().invoke(cli, args).exit_code == 0
+    here = os.getcwd()
+    os.chdir(root)  # the recipe names its datasets relative to where it was trained, as the shipped cards do
+    try:
+        train_world_model(Path("wm-train/cutrope"), root / "tiny", more_data="wm-train/iphyre", epochs=1, channels=4,
+                          hidden=8, text_dim=8, image_size=32, threads=1)
+    finally:
+        os.chdir(here)
+    return root
+
+
+def run(root: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), "--root", str(root), "--env", "cutrope", "--tasks", str(HELD),
+                           "--model", str(root / "tiny"), *args], capture_output=True, text=True, timeout=600)
+
+
+def test_the_held_out_tasks_are_in_no_model_s_training_and_every_model_is_compared_on_them(root):
+    from icprl_core.plugins import registry
+
+    env = registry().make_environment("cutrope")
+    held = set(env.task_ids("train")[:HELD])
+    out = root / "out"
+    done = run(root, "--variant", "small:channels=2", "--variant", "alt:data.cutrope=wm-alt/cutrope",
+               "--agents", "mock,torch", "--runs", "1", "--workers", "1", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0].startswith(f"cutrope: the first {HELD} train tasks held out")
+    header = next(i for i, line in enumerate(lines) if line.lstrip().startswith("examples of"))
+    assert [cell.strip() for cell in lines[header].split("|")[1:]] == ["recipe", "small", "alt"]
+    table = lines[header + 1 : next(i for i, line in enumerate(lines) if line.startswith("agents on"))]
+    assert [line.split()[0] for line in table] == ["recipe,small", "alt"]  # each curation of the held-out tasks
+    assert all(len(line.split("|")) == 4 for line in table)  # ... with every model's AUROC on it
+    agents = [line.split("%")[0].rsplit(None, 1)[0].strip() for line in lines if line.endswith(("@1", "@2"))]
+    assert agents == ["mock", "torch (recipe)", "torch (small)", "torch (alt)"]
+    for name in ("recipe", "small", "alt"):
+        config = json.loads((out / "models" / name / "config.json").read_text())
+        fit = [Path(p) for p in [config["data"], *config["more_data"]] if "fit" in p]
+        assert len(fit) == 1
+        trained_on = {json.loads(line)["task_id"] for line in (fit[0] / "examples.jsonl").read_text().splitlines()}
+        held_out = {json.loads(line)["task_id"]
+                    for line in (Path(config["heldout_data"]) / "examples.jsonl").read_text().splitlines()}
+        assert trained_on and not trained_on & held and held_out and held_out <= held
+    assert json.loads((out / "models" / "small" / "config.json").read_text())["model"]["channels"] == 2
+    weights = {name: (out / "models" / name / "model.safetensors").stat().st_mtime_ns for name in ("recipe", "small")}
+    again = run(root, "--variant", "small:channels=2", "--agents", "", "--out", str(out))
+    assert again.returncode == 0, again.stderr  # a model of the same recipe is not trained again
+    assert {name: (out / "models" / name / "model.safetensors").stat().st_mtime_ns for name in weights} == weights
+
+
+@pytest.mark.parametrize("variant, message", [
+    ("other:data.iphyre=wm-train/cutrope", "does not hold iphyre"),
+    ("other:data.kinetix=wm-train/cutrope", "the recipe has no kinetix dataset to replace"),
+    ("recipe:channels=2", "NAME not 'recipe'"),
+    ("nobody", "expected NAME:KEY=VALUE"),
+])
+def test_a_wrong_variant_is_one_line_before_any_training(root, tmp_path, variant, message):
+    done = run(root, "--variant", variant, "--agents", "", "--out", str(tmp_path / "out"))
+    assert done.returncode == 2 and message in done.stderr.splitlines()[-1]
+    assert not (tmp_path / "out" / "models").exists()
