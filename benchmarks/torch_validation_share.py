@@ -131,7 +131,7 @@ def main() -> None:
     env.close()
     print(f"{args.env}: the first {len(held)} train tasks held out; recipe of {path}, datasets under {root}")
 
-    models, val_sets = [], {}
+    models, val_sets = [], {}  # val_sets: per curation of --env, its held-out and fit subsets and who reads them
     for name, data, changes in variants:
         sources = {**by_env, **data}
         own = root / sources[args.env]
@@ -139,8 +139,9 @@ def main() -> None:
         if key not in val_sets:
             tag = f"data-{len(val_sets)}"
             val_sets[key] = (subset(own, out / tag / "held", held, keep=True),
-                             subset(own, out / tag / "fit", held, keep=False))
-        val, fit = val_sets[key]
+                             subset(own, out / tag / "fit", held, keep=False), [])
+        val, fit, owners = val_sets[key]
+        owners.append(name)
         train_paths = [fit if e == args.env else root / p for e, p in sources.items()]
         recipe_options = {**options, **changes, "more_data": [str(p) for p in train_paths[1:]],
                           "heldout_data": str(val)}
@@ -151,30 +152,29 @@ def main() -> None:
 
     torch.set_num_threads(1)
     nets = [(name, checkpoint.load(model)[0]) for name, model in models]
-    print(f"AUROC on the held-out tasks' examples (rows: whose curation; columns: the model trained by each recipe)")
+    print("AUROC on the held-out tasks' examples (rows: whose curation; columns: the model trained by each recipe)")
     print(f"  {'examples of':<24} {'n':>5} {'solving':>7}" + "".join(f" | {name:>12}" for name, _ in nets))
-    for key, (val, _) in val_sets.items():
+    for val, _, owners in val_sets.values():
         sets = load_datasets([val])
         figures = [evaluate(net, Tensors(sets, net.config)) for _, net in nets]
-        owners = ",".join(name for name, data, _ in variants if str(root / {**by_env, **data}[args.env]) == key)
         cells = "".join(f" | {f['auroc']:12.3f}" if f["auroc"] is not None else f" | {'n/a':>12}" for f in figures)
-        print(f"  {owners:<24} {figures[0]['examples']:>5} {figures[0]['positives']:>7}{cells}", flush=True)
+        print(f"  {','.join(owners):<24} {figures[0]['examples']:>5} {figures[0]['positives']:>7}{cells}", flush=True)
 
     labels = [label for label in args.agents.split(",") if label]
     if not labels:
         return
     print(f"agents on the {len(held)} held-out train tasks, {args.runs} runs (S.R.@1 / S.R. at the last attempt)")
     for label in labels:
-        rows = models[:1] if "torch" not in label else models
-        for name, model in rows:
+        reads_model = "torch" in label  # MOCK alone (or with the oracle) is the same agent for every recipe
+        for name, model in models if reads_model else models[:1]:
             args.torch_all = str(model)
             config = BenchConfig(envs=[args.env], split="train", tasks=args.tasks, runs=args.runs,
                                  workers=args.workers, agent=agent(label, args))
-            folder = out / "runs" / label / (name if "torch" in label else "")
+            folder = out / "runs" / label / (name if reads_model else "")
             summary = run_bench(config, folder, resume=(folder / "config.json").exists())[args.env]
-            k = last_attempt(summary["success_rate_at"])
             rates = summary["success_rate_at"]
-            which = f" ({name})" if "torch" in label else ""
+            k = last_attempt(rates)
+            which = f" ({name})" if reads_model else ""
             print(f"  {label + which:<32} {100 * rates['1']:6.2f}% / {100 * rates[str(k)]:6.2f}% @{k}", flush=True)
 
 
