@@ -37,7 +37,7 @@ from icprl_core.cli import parse_assignments
 from icprl_core.metrics import last_attempt
 from icprl_core.plugins import registry
 from icprl_models_torch import checkpoint
-from icprl_models_torch.train import Tensors, evaluate, load_datasets, train_world_model
+from icprl_models_torch.train import Tensors, auroc_text, evaluate, load_datasets, train_world_model
 from torch_seed_spread import recipe, trained
 
 AGENTS = "mock,mock+torch-all,torch,torch+torch-all"
@@ -157,7 +157,7 @@ def main() -> None:
     for val, _, owners in val_sets.values():
         sets = load_datasets([val])
         figures = [evaluate(net, Tensors(sets, net.config)) for _, net in nets]
-        cells = "".join(f" | {f['auroc']:12.3f}" if f["auroc"] is not None else f" | {'n/a':>12}" for f in figures)
+        cells = "".join(f" | {auroc_text(f['auroc']):>12}" for f in figures)
         print(f"  {','.join(owners):<24} {figures[0]['examples']:>5} {figures[0]['positives']:>7}{cells}", flush=True)
 
     labels = [label for label in args.agents.split(",") if label]

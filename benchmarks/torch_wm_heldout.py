@@ -19,11 +19,7 @@ from pathlib import Path
 import torch
 
 from icprl_models_torch import checkpoint
-from icprl_models_torch.train import Tensors, evaluate, load_datasets
-
-
-def _auc(value: float | None) -> str:
-    return f"{value:.3f}" if value is not None else "  n/a"
+from icprl_models_torch.train import Tensors, auroc_text, evaluate, load_datasets
 
 
 def main() -> None:
@@ -48,9 +44,9 @@ def main() -> None:
     rows = [(env, [f["by_env"][env] for f in figures]) for env in base["by_env"]] + [("all", figures)]
     for env, per_model in rows:
         first = per_model[0]
-        cells = "".join(f" | {_auc(f['auroc']):>18} {f['accuracy']:.3f}" for f in per_model)
+        cells = "".join(f" | {auroc_text(f['auroc']):>18} {f['accuracy']:.3f}" for f in per_model)
         print(f"  {env:<11} {first['examples']:>8} {first['positives']:>7}{cells} | "
-              f"{_auc(first['constant_auroc']):>11} | {first['majority_accuracy']:.3f}")
+              f"{auroc_text(first['constant_auroc']):>11} | {first['majority_accuracy']:.3f}")
 
 
 if __name__ == "__main__":

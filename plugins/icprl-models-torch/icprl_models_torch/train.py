@@ -284,7 +284,8 @@ def train_command(meta: dict[str, Any]) -> str:
     return " ".join(parts)
 
 
-def _auc(value: float | None) -> str:
+def auroc_text(value: float | None) -> str:
+    """An AUROC as the cards and benchmarks print it; n/a where one label is missing."""
     return f"{value:.3f}" if value is not None else "n/a"
 
 
@@ -295,7 +296,7 @@ def model_card(meta: dict[str, Any]) -> str:
     data = ", ".join(f"`{p}`" for p in [meta["data"], *meta.get("more_data", [])])
     seeds = (f"seeds {meta['seed']}..{meta['seed'] + len(parts) - 1}, one per member of an ensemble of {len(parts)} "
              "(p_succ bins: the members' mean distribution)" if parts else f"seed {meta['seed']}")
-    each = f" (members: {' / '.join(_auc(f['auroc']) for f in parts)})" if parts else ""
+    each = f" (members: {' / '.join(auroc_text(f['auroc']) for f in parts)})" if parts else ""
     lines = [
         "# ICPRL torch world model",
         "",
@@ -313,16 +314,16 @@ def model_card(meta: dict[str, Any]) -> str:
         f"- training examples: {figures['train_examples']}"
         + (" (" + ", ".join(f"{env} {n}" for env, n in figures["train_by_env"].items()) + ")"
            if figures.get("train_by_env") else ""),
-        f"- held-out: {h['examples']} examples, accuracy {h['accuracy']:.3f}, AUROC {_auc(h['auroc'])}{each}",
+        f"- held-out: {h['examples']} examples, accuracy {h['accuracy']:.3f}, AUROC {auroc_text(h['auroc'])}{each}",
         "",
         "| env (held out) | examples | solving | AUROC |" + (" members' AUROC |" if parts else "")
         + " accuracy | baseline: constant score AUROC | baseline: majority label accuracy |",
         "|---|---|---|---|" + ("---|" if parts else "") + "---|---|---|",
     ]
     for env, f in h["by_env"].items():
-        members = (" / ".join(_auc(part["by_env"][env]["auroc"]) for part in parts) + " | ") if parts else ""
-        lines.append(f"| {env} | {f['examples']} | {f.get('positives', 'n/a')} | {_auc(f['auroc'])} | {members}"
-                     f"{f['accuracy']:.3f} | {_auc(f.get('constant_auroc'))} | "
+        members = (" / ".join(auroc_text(part["by_env"][env]["auroc"]) for part in parts) + " | ") if parts else ""
+        lines.append(f"| {env} | {f['examples']} | {f.get('positives', 'n/a')} | {auroc_text(f['auroc'])} | {members}"
+                     f"{f['accuracy']:.3f} | {auroc_text(f.get('constant_auroc'))} | "
                      + (f"{f['majority_accuracy']:.3f} |" if "majority_accuracy" in f else "n/a |"))
     if meta.get("curation"):
         lines += ["", "Rebuild (from the repository root; `--workers N` may be added to each curate line, it changes "
