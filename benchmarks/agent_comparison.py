@@ -10,6 +10,8 @@ paper's GPT-o3 (#11) and best ICPRL (#36) rows for the env.
                                           [--out DIR [--resume]]
 
 --torch-all names the checkpoint that torch-all and the torch policy read: a shipped one (default `all`) or a folder.
+A label may give its policy options, `torch:temperature=0.5+torch-all`, so that two settings of one policy are rows of
+the same invocation.
 
 An --out that holds runs already is refused unless --resume is given (then each agent's run is continued, with its
 configuration checked): the "same invocation" ratios must not mix runs silently.
@@ -22,7 +24,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import click
+
 from icprl_core.bench import BenchConfig, run_bench
+from icprl_core.cli import parse_assignments
 from icprl_core.metrics import last_attempt
 from icprl_core.models import AgentConfig, SearchConfig
 from icprl_core.paper import TABLE3
@@ -34,10 +39,26 @@ WORLD_MODELS = {"torch-all": "torch"}
 PAPER_ROWS = (11, 36)  # GPT-o3 policy-only, the paper's best ICPRL agent (Qwen-7B P&I GRPO + its world model)
 
 
+def parse_label(label: str) -> tuple[str, dict, str]:
+    """`POLICY[:KEY=VALUE;...][+WORLD_MODEL]` -> (policy, its options, world model); `torch:temperature=0.5` is the
+    torch policy at another temperature, beside the default one in the same invocation."""
+    head, _, world_model = label.partition("+")
+    policy, _, body = head.partition(":")
+    if not policy:
+        raise ValueError(f"--agents {label!r}: expected POLICY[:KEY=VALUE;...][+WORLD_MODEL]")
+    try:
+        options = parse_assignments(tuple(filter(None, body.split(";"))), "--agents")
+    except click.BadParameter as exc:
+        raise ValueError(f"--agents {label!r}: {exc.message}") from None
+    return policy, options, world_model
+
+
 def agent(label: str, args: argparse.Namespace) -> AgentConfig:
-    """The AgentConfig of `POLICY[+WORLD_MODEL]`; MOCK answers unparseable text at --invalid-share."""
-    policy, _, world_model = label.partition("+")
-    options = {"mock": {"invalid_share": args.invalid_share}, "torch": {"model": args.torch_all}}.get(policy, {})
+    """The AgentConfig of `POLICY[:KEY=VALUE;...][+WORLD_MODEL]`; MOCK answers unparseable text at --invalid-share,
+    the torch policy reads --torch-all; a label's own options come last."""
+    policy, extra, world_model = parse_label(label)
+    defaults = {"mock": {"invalid_share": args.invalid_share}, "torch": {"model": args.torch_all}}.get(policy, {})
+    options = {**defaults, **extra}
     if not world_model:
         return AgentConfig(policy=policy, policy_options=options)
     name = WORLD_MODELS.get(world_model, world_model)
@@ -66,7 +87,8 @@ def main() -> None:
     parser.add_argument("--strategy", default="auto")
     parser.add_argument("--invalid-share", type=float, default=0.0, help="MOCK's share of unparseable answers")
     parser.add_argument("--agents", default=AGENTS,
-                        help=f"comma-separated POLICY[+WORLD_MODEL]; world models may be {', '.join(WORLD_MODELS)}")
+                        help="comma-separated POLICY[:KEY=VALUE;...][+WORLD_MODEL]; world models may be "
+                             f"{', '.join(WORLD_MODELS)}")
     parser.add_argument("--torch-all", default="all", help="the torch-all and torch policy checkpoint: name or folder")
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--budget", type=int, default=32)
@@ -76,7 +98,10 @@ def main() -> None:
     out = args.out or Path(tempfile.mkdtemp(prefix="icprl-agents-"))
     if not args.resume and out.exists() and any(out.glob("*/config.json")):
         raise SystemExit(f"{out} holds runs already: pass --resume to continue them, or another --out")
-    agents = [(label, agent(label, args)) for label in filter(None, args.agents.split(","))]
+    try:
+        agents = [(label, agent(label, args)) for label in filter(None, args.agents.split(","))]
+    except ValueError as exc:
+        parser.error(str(exc))
     rows, dirs = [], []
     for label, agent_config in agents:
         config = BenchConfig(envs=[args.env], split=args.split, tasks=args.tasks, runs=args.runs,

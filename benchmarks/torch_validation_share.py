@@ -31,7 +31,7 @@ from pathlib import Path
 import click
 import torch
 
-from agent_comparison import agent
+from agent_comparison import agent, parse_label
 from icprl_core.bench import BenchConfig, run_bench
 from icprl_core.cli import parse_assignments
 from icprl_core.metrics import last_attempt
@@ -109,6 +109,12 @@ def main() -> None:
         parser.error(str(exc))
     if len({name for name, _, _ in variants}) < len(variants):
         parser.error("two --variant share a name")
+    labels = [label for label in args.agents.split(",") if label]
+    try:
+        for label in labels:  # a wrong label is refused before any training
+            parse_label(label)
+    except ValueError as exc:
+        parser.error(str(exc))
     out = (args.out or Path(tempfile.mkdtemp(prefix="icprl-validation-"))).resolve()
     root = args.root.resolve()
     path, options = recipe(args.model)
@@ -160,7 +166,6 @@ def main() -> None:
         cells = "".join(f" | {auroc_text(f['auroc']):>12}" for f in figures)
         print(f"  {','.join(owners):<24} {figures[0]['examples']:>5} {figures[0]['positives']:>7}{cells}", flush=True)
 
-    labels = [label for label in args.agents.split(",") if label]
     if not labels:
         return
     print(f"agents on the {len(held)} held-out train tasks, {args.runs} runs (S.R.@1 / S.R. at the last attempt)")

@@ -53,7 +53,7 @@ def test_the_held_out_tasks_are_in_no_model_s_training_and_every_model_is_compar
     held = set(env.task_ids("train")[:HELD])
     out = root / "out"
     done = run(root, "--variant", "small:channels=2", "--variant", "alt:data.cutrope=wm-alt/cutrope",
-               "--agents", "mock,torch", "--runs", "1", "--workers", "1", "--out", str(out))
+               "--agents", "mock,torch,torch:temperature=0", "--runs", "1", "--workers", "1", "--out", str(out))
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     assert lines[0].startswith(f"cutrope: the first {HELD} train tasks held out")
@@ -63,7 +63,10 @@ def test_the_held_out_tasks_are_in_no_model_s_training_and_every_model_is_compar
     assert [line.split()[0] for line in table] == ["recipe,small", "alt"]  # each curation of the held-out tasks
     assert all(len(line.split("|")) == 4 for line in table)  # ... with every model's AUROC on it
     agents = [line.split("%")[0].rsplit(None, 1)[0].strip() for line in lines if line.endswith(("@1", "@2"))]
-    assert agents == ["mock", "torch (recipe)", "torch (small)", "torch (alt)"]
+    assert agents == ["mock", *(f"{label} ({name})" for label in ("torch", "torch:temperature=0")
+                                for name in ("recipe", "small", "alt"))]
+    cold = json.loads((out / "runs" / "torch:temperature=0" / "alt" / "config.json").read_text())["agent"]
+    assert cold["policy_options"] == {"model": str(out / "models" / "alt"), "temperature": 0}
     for name in ("recipe", "small", "alt"):
         config = json.loads((out / "models" / name / "config.json").read_text())
         fit = [Path(p) for p in [config["data"], *config["more_data"]] if "fit" in p]
@@ -87,5 +90,15 @@ def test_the_held_out_tasks_are_in_no_model_s_training_and_every_model_is_compar
 ])
 def test_a_wrong_variant_is_one_line_before_any_training(root, tmp_path, variant, message):
     done = run(root, "--variant", variant, "--agents", "", "--out", str(tmp_path / "out"))
+    assert done.returncode == 2 and message in done.stderr.splitlines()[-1]
+    assert not (tmp_path / "out" / "models").exists()
+
+
+@pytest.mark.parametrize("label, message", [
+    ("torch:temperature", "expected KEY=VALUE, got 'temperature'"),
+    (":temperature=0", "expected POLICY[:KEY=VALUE;...][+WORLD_MODEL]"),
+])
+def test_a_wrong_agent_label_is_one_line_before_any_training(root, tmp_path, label, message):
+    done = run(root, "--agents", f"mock,{label}", "--out", str(tmp_path / "out"))
     assert done.returncode == 2 and message in done.stderr.splitlines()[-1]
     assert not (tmp_path / "out" / "models").exists()
