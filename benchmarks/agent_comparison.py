@@ -39,6 +39,15 @@ WORLD_MODELS = {"torch-all": "torch"}
 PAPER_ROWS = (11, 36)  # GPT-o3 policy-only, the paper's best ICPRL agent (Qwen-7B P&I GRPO + its world model)
 
 
+def assignments(body: str, where: str) -> dict:
+    """`KEY=VALUE;KEY=VALUE...` as icprl's `--*-option`s read them (VALUE as JSON where it parses); ValueError naming
+    `where` otherwise."""
+    try:
+        return parse_assignments(tuple(filter(None, body.split(";"))), where)
+    except click.BadParameter as exc:
+        raise ValueError(f"{where}: {exc.message}") from None
+
+
 def parse_label(label: str) -> tuple[str, dict, str]:
     """`POLICY[:KEY=VALUE;...][+WORLD_MODEL]` -> (policy, its options, world model); `torch:temperature=0.5` is the
     torch policy at another temperature, beside the default one in the same invocation."""
@@ -46,11 +55,7 @@ def parse_label(label: str) -> tuple[str, dict, str]:
     policy, _, body = head.partition(":")
     if not policy:
         raise ValueError(f"--agents {label!r}: expected POLICY[:KEY=VALUE;...][+WORLD_MODEL]")
-    try:
-        options = parse_assignments(tuple(filter(None, body.split(";"))), "--agents")
-    except click.BadParameter as exc:
-        raise ValueError(f"--agents {label!r}: {exc.message}") from None
-    return policy, options, world_model
+    return policy, assignments(body, f"--agents {label!r}"), world_model
 
 
 def agent(label: str, args: argparse.Namespace) -> AgentConfig:

@@ -28,12 +28,10 @@ import os
 import tempfile
 from pathlib import Path
 
-import click
 import torch
 
-from agent_comparison import agent, parse_label
+from agent_comparison import agent, assignments, parse_label
 from icprl_core.bench import BenchConfig, run_bench
-from icprl_core.cli import parse_assignments
 from icprl_core.metrics import last_attempt
 from icprl_core.plugins import registry
 from icprl_models_torch import checkpoint
@@ -48,12 +46,9 @@ def parse_variant(text: str) -> tuple[str, dict[str, str], dict]:
     name, sep, body = text.partition(":")
     if not sep or not name or name == "recipe":
         raise ValueError(f"--variant {text!r}: expected NAME:KEY=VALUE[;KEY=VALUE...] (NAME not 'recipe')")
-    try:
-        assignments = parse_assignments(tuple(filter(None, body.split(";"))), "--variant")
-    except click.BadParameter as exc:
-        raise ValueError(f"--variant {text!r}: {exc.message}") from None
-    data = {key.removeprefix("data."): str(value) for key, value in assignments.items() if key.startswith("data.")}
-    return name, data, {key: value for key, value in assignments.items() if not key.startswith("data.")}
+    options = assignments(body, f"--variant {text!r}")
+    data = {key.removeprefix("data."): str(value) for key, value in options.items() if key.startswith("data.")}
+    return name, data, {key: value for key, value in options.items() if not key.startswith("data.")}
 
 
 def env_of(dataset: Path) -> str:
