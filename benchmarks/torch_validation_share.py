@@ -165,7 +165,8 @@ def main() -> None:
         return
     print(f"agents on the {len(held)} held-out train tasks, {args.runs} runs (S.R.@1 / S.R. at the last attempt)")
     for label in labels:
-        reads_model = "torch" in label  # MOCK alone (or with the oracle) is the same agent for every recipe
+        policy, _, world_model = parse_label(label)
+        reads_model = policy == "torch" or world_model == "torch-all"  # else the same agent for every recipe
         for name, model in models if reads_model else models[:1]:
             args.torch_all = str(model)
             config = BenchConfig(envs=[args.env], split="train", tasks=args.tasks, runs=args.runs,
