@@ -166,14 +166,22 @@ def mixture(logits: list[torch.Tensor]) -> torch.Tensor:
 
 
 def expected_p(logits: torch.Tensor) -> torch.Tensor:
-    """p̂ = Σ_b softmax(logits)_b · b, the differentiable success probability."""
+    """p̂ = Σ_b softmax(logits)_b · b, the differentiable success probability the trainer fits. A matrix-vector
+    product: a row's low bits depend on how many rows come with it, so what a model answers reads `row_expected_p`."""
     return logits.softmax(dim=-1) @ BINS.to(logits.device)
+
+
+def row_expected_p(logits: torch.Tensor) -> torch.Tensor:
+    """expected_p row by row (multiply, then sum each row), whose bits do not depend on the other rows: a query's p̂
+    is the same in any batch. The trainer keeps expected_p, the form the shipped checkpoints were trained with (a
+    rebuild gives their bytes)."""
+    return (logits.softmax(dim=-1) * BINS.to(logits.device)).sum(dim=-1)
 
 
 def sample_p(logits: torch.Tensor, temperatures: torch.Tensor, uniforms: torch.Tensor) -> torch.Tensor:
     """p at each query's temperature: the expectation at τ = 0; above it, the bin that the query's own uniform draw
     picks from softmax(logits / τ) (inverse CDF, so a query's answer does not depend on its batch)."""
-    out = expected_p(logits)
+    out = row_expected_p(logits)
     hot = temperatures > 0
     if hot.any():
         probs = (logits[hot] / temperatures[hot].unsqueeze(1)).softmax(dim=-1)

@@ -21,7 +21,7 @@ import torch
 
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, EnumerableCodec, InvalidAction
-from icprl_models_torch.model import expected_p
+from icprl_models_torch.model import row_expected_p
 from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel
 
 DEFAULT_MODEL = "all"
@@ -31,7 +31,7 @@ class TorchPolicy:
     uses_images = True
 
     def __init__(self, model: str | None = None, candidates: int = 2048, temperature: float = 0.3,
-                 device: str = "cpu", threads: int | None = None, remember: int = REMEMBERED) -> None:
+                 device: str = "cpu", threads: int = 1, remember: int = REMEMBERED) -> None:
         candidates, temperature = int(candidates), float(temperature)
         if candidates < 1:
             raise ValueError(f"candidates must be at least 1, got {candidates}")
@@ -65,7 +65,7 @@ class TorchPolicy:
     @torch.no_grad()
     def scores(self, pairs: list[tuple[DecisionRequest, str]]) -> np.ndarray:
         """s = logit p̂ of each (decision, action text) pair."""
-        p = expected_p(self.ranker.logits(pairs)).clamp(1e-6, 1 - 1e-6)
+        p = row_expected_p(self.ranker.logits(pairs)).clamp(1e-6, 1 - 1e-6)
         return torch.log(p / (1 - p)).cpu().numpy().astype(np.float64)
 
 

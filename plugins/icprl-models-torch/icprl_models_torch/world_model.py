@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 import re
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import torch
@@ -16,7 +16,7 @@ from icprl_models_torch.model import Ensemble, WorldModelNet, encode_images, enc
 
 
 DECIMAL = re.compile(r"\d+\.\d+")
-CHUNK = 256  # pairs per pass: on the 2-core machine 4,096 pairs took 1.2 s in chunks of 256, 3.9 s in one pass
+ROWS = 16  # rows of every pass through a network's linear layers (the last one padded): see bin_logits
 REMEMBERED = 65_536  # (observation, action) logits a TorchWorldModel keeps by default, least recently asked dropped
 
 
@@ -33,17 +33,20 @@ def query_text(env: str, action_text: str, decimals: dict[str, int] | None = Non
 
 class TorchWorldModel:
     """Loads a checkpoint (`model=NAME` of a shipped one, `all` say, or `model=PATH`; default: `phyre-iphyre`);
-    remembers the logits of up to `remember` (observation, action) pairs (0: none)."""
+    remembers the logits of up to `remember` (observation, action) pairs (0: none). It runs on `threads` torch
+    threads, 1 unless given, not the share of the cores an executor gives a worker: the answers' low bits depend on
+    the thread count (bin_logits), and a run's records must not depend on the number of workers (`threads=0` leaves
+    torch's own count, that share, and with it that dependence)."""
 
     uses_images = True
 
-    def __init__(self, model: str | None = None, device: str = "cpu", threads: int | None = None,
+    def __init__(self, model: str | None = None, device: str = "cpu", threads: int = 1,
                  remember: int = REMEMBERED) -> None:
-        self.remember = int(remember)
+        self.remember, self.threads = int(remember), int(threads)
         if self.remember < 0:
             raise ValueError(f"remember must be non-negative, got {self.remember}")
-        if threads:
-            torch.set_num_threads(int(threads))
+        if self.threads < 0:
+            raise ValueError(f"threads must be non-negative, got {self.threads}")
         self.path = checkpoint.resolve(model or None)
         self.net, self.meta = checkpoint.load(self.path)
         self.device = torch.device(device)
@@ -62,6 +65,8 @@ class TorchWorldModel:
             if text not in self.remembered.get(key, {}):
                 missing[key, text] = (request, text)
         if missing:
+            if self.threads and torch.get_num_threads() != self.threads:  # an executor sets its share per batch
+                torch.set_num_threads(self.threads)
             fresh = bin_logits(self.net, list(missing.values()), self.device)
             for (key, text), row in zip(missing, fresh):
                 self.remembered.setdefault(key, {})[text] = row
@@ -100,8 +105,13 @@ def bin_logits(net: WorldModelNet | Ensemble, pairs: Sequence[tuple[DecisionRequ
                device: torch.device) -> torch.Tensor:
     """The network's p_succ bin logits (N, 11) for (decision, action text) pairs: what the world model samples from
     and the policy ranks by (an ensemble's: its members' mixture). The pairs of one decision share an observation,
-    whose image and text state each member encodes once; the pairs go through a member in chunks of CHUNK (a batch's
-    per-pair feature maps stay small)."""
+    whose image and text state each member encodes once.
+
+    A pair's logits must not depend on which pairs share its pass, since that depends on the batch, the worker and
+    what is remembered: the CPU kernels of a linear layer or a 1-d convolution give a row low bits that depend on the
+    number of rows in the pass (7 rows and 300 differed by 4e-6) and on the thread count (4 threads and 1 differed;
+    the world model fixes `threads`). So the state texts and the pairs go through in passes of exactly ROWS rows, the
+    last one padded with zeros. The image encoder's convolutions give each image the same bits in any batch."""
     config = net.config
     slots: dict[int, int] = {}
     observations = []
@@ -116,13 +126,27 @@ def bin_logits(net: WorldModelNet | Ensemble, pairs: Sequence[tuple[DecisionRequ
     index = torch.tensor([slots[id(request.observation)] for request, _ in pairs], device=device)
     texts = encode_text([query_text(request.env, text, config.action_decimals) for request, text in pairs],
                         config.text_length).to(device)
+    return mixture([score_pairs(member, images, state_tokens, index, texts) for member in members(net)])
+
+
+def score_pairs(member: WorldModelNet, images: torch.Tensor, state_tokens: torch.Tensor | None, index: torch.Tensor,
+                texts: torch.Tensor) -> torch.Tensor:
+    """One network's bin logits of the pairs (`index`: each pair's observation) in passes of ROWS rows."""
+    features = member.encode_image(images)
+    if state_tokens is None:
+        return in_passes(lambda rows, text: member.score(features[rows], text), index, texts)
+    states = in_passes(member.read_state, state_tokens)
+    return in_passes(lambda rows, text: member.score(features[rows], text, states[rows]), index, texts)
+
+
+def in_passes(fn: Callable[..., torch.Tensor], *rows: torch.Tensor) -> torch.Tensor:
+    """fn over aligned row tensors in passes of exactly ROWS rows (the last one padded with zero rows, whose
+    outputs are dropped): the same rows give the same bits however many come with them."""
     out = []
-    for member in members(net):
-        features = member.encode_image(images)
-        states = member.read_state(state_tokens) if state_tokens is not None else None
-        out.append(torch.cat([
-            member.score(features[index[i : i + CHUNK]], texts[i : i + CHUNK],
-                         states[index[i : i + CHUNK]] if states is not None else None)
-            for i in range(0, len(pairs), CHUNK)
-        ]))
-    return mixture(out)
+    for i in range(0, len(rows[0]), ROWS):
+        part = [r[i : i + ROWS] for r in rows]
+        real = len(part[0])
+        if real < ROWS:
+            part = [torch.cat([p, p.new_zeros((ROWS - real, *p.shape[1:]))]) for p in part]
+        out.append(fn(*part)[:real])
+    return torch.cat(out)

@@ -10,7 +10,7 @@ from PIL import Image
 
 from icprl_core.models import BenchmarkProtocol, DecisionRequest, Observation, PromptPieces, WorldModelQuery
 from icprl_core.plugins import RegistryError, registry
-from icprl_models_torch import checkpoint
+from icprl_models_torch import checkpoint, world_model
 from icprl_models_torch.model import ModelConfig, WorldModelNet, expected_p, sample_p
 from icprl_models_torch.train import auroc, curate_command, train_world_model
 from icprl_models_torch.world_model import TorchWorldModel
@@ -105,16 +105,17 @@ def test_a_query_answer_does_not_depend_on_its_batch(trained):
     batch = [query(None, f"Cell: {c}", 0.7, seed=c, observation=obs) for c in range(1, 5)]
     together = [p.p_succ for p in wm.predict(batch)]
     alone = [TorchWorldModel(model=str(trained[0])).predict([q])[0].p_succ for q in batch]  # nothing remembered
-    assert together == pytest.approx(alone, abs=1e-5)
+    assert together == alone  # the same bits (bin_logits' passes of ROWS rows)
 
 
 def test_an_observation_s_answers_are_remembered_not_recomputed(trained, monkeypatch):
     wm = TorchWorldModel(model=str(trained[0]))
     scenes = [Observation(image=dot_image(c), annotated=dot_image(c), text="") for c in range(GRID * GRID)]
     first = wm.predict([query(None, "Cell: 1", observation=scenes[0]), query(None, "Cell: 3", observation=scenes[0])])
-    passes = []
-    score = wm.net.score
-    monkeypatch.setattr(wm.net, "score", lambda *a: passes.append(len(a[1])) or score(*a))
+    passes = []  # the pairs of each network computation
+    compute = world_model.bin_logits
+    monkeypatch.setattr(world_model, "bin_logits", lambda net, pairs, device: passes.append(len(pairs)) or
+                        compute(net, pairs, device))
     again = Observation(image=dot_image(0), annotated=dot_image(0), text="")  # the same scene, a new object
     assert wm.predict([query(None, "Cell: 3", observation=again), query(None, "Cell: 1", observation=again)]) == \
         first[::-1]
