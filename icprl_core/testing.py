@@ -9,6 +9,9 @@ canonical and holding what `sample` draws, MOCK answers that parse or fail as
 reproducing an outcome, and every recorded solving play solving. It returns what it checked, or raises
 `ConformanceError` listing every failure, one line each.
 
+`bench_records` runs `icprl bench` in a fresh interpreter and returns the records it wrote, for a model plugin's
+test that the same seed gives the same records on any number of workers.
+
 `reference_path` finds the reference data of the original simulators (`shared/reference/` beside the repository, or
 `$ICPRL_REFERENCE`) so that tests and benchmarks need no machine's absolute path.
 """
@@ -42,6 +45,20 @@ MOCK_SAMPLES = 200
 MOCK_TOLERANCE = 0.1
 SAMPLES_PER_TASK = 8
 LISTED_PARSES = 64  # listed actions parsed back per task, spread over the list (Angry Birds lists 9,191)
+
+
+def bench_records(out: Path, *args: str) -> list[dict[str, Any]]:
+    """`icprl bench ARGS --out OUT` in a fresh interpreter, and the episode records it wrote without their timing,
+    ordered by env, task and run: what "same seed, same records" compares. A failed bench raises AssertionError with
+    the end of its stderr."""
+    done = subprocess.run([sys.executable, "-m", "icprl_core", "bench", *args, "--out", str(out)], capture_output=True,
+                          text=True, timeout=600, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    if done.returncode != 0:
+        raise AssertionError(done.stderr[-2000:])
+    records = [json.loads(line) for line in (Path(out) / "episodes.jsonl").read_text().splitlines()]
+    for record in records:
+        record.pop("timing")
+    return sorted(records, key=lambda r: (r["env"], r["task_id"], r["run"]))
 
 
 class ConformanceError(AssertionError):

@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-
 import pytest
 
 from icprl_core.models import WorldModelQuery
 from icprl_core.plugins import registry
+from icprl_core.testing import bench_records
 from icprl_models_hf.policy import HFPolicy
 from icprl_models_hf.world_model import HFWorldModel
 
@@ -28,16 +24,8 @@ def test_a_requests_samples_are_the_same_alone_and_inside_a_larger_batch(tiny_mo
 
 
 def _bench(model, out, *extra: str) -> list[dict]:
-    command = [sys.executable, "-m", "icprl_core", "bench", "--env", "phyre", "--policy", "hf", "--model", str(model),
-               "--policy-option", "max_new_tokens=12", "--tasks", "4", "--attempts", "2", "--seed", "3",
-               "--out", str(out), *extra]
-    result = subprocess.run(command, capture_output=True, text=True, timeout=600,
-                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    assert result.returncode == 0, result.stderr[-2000:]
-    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
-    for record in records:
-        record.pop("timing")
-    return sorted(records, key=lambda r: (r["env"], r["task_id"], r["run"]))
+    return bench_records(out, "--env", "phyre", "--policy", "hf", "--model", str(model), "--policy-option",
+                         "max_new_tokens=12", "--tasks", "4", "--attempts", "2", "--seed", "3", *extra)
 
 
 @pytest.mark.skipif("phyre" not in registry().names("environments"), reason="needs icprl-envs-phyre installed")

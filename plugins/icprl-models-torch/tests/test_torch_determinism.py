@@ -1,17 +1,13 @@
 """Same seed, same records, whatever the number of workers: the shipped network's answers do not depend on which
 pairs share a pass, nor on the share of the cores a worker gets."""
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 import torch
 
 from icprl_core.models import Observation
 from icprl_core.plugins import registry
+from icprl_core.testing import bench_records
 from icprl_models_torch.model import row_expected_p
 from icprl_models_torch.world_model import TorchWorldModel, bin_logits
 
@@ -57,16 +53,8 @@ def test_the_world_model_computes_on_its_own_thread_count_unless_told_to_leave_i
 
 
 def bench(out, *extra: str) -> list[dict]:
-    command = [sys.executable, "-m", "icprl_core", "bench", "--env", "phyre", "--policy", "torch", "--world-model",
-               "torch", "--world-model-option", "model=all", "--tasks", "6", "--attempts", "3", "--seed", "3",
-               "--out", str(out), *extra]
-    done = subprocess.run(command, capture_output=True, text=True, timeout=600,
-                          env=dict(os.environ, PYTHONUNBUFFERED="1"))
-    assert done.returncode == 0, done.stderr[-2000:]
-    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
-    for record in records:
-        record.pop("timing")
-    return sorted(records, key=lambda r: (r["task_id"], r["run"]))
+    return bench_records(out, "--env", "phyre", "--policy", "torch", "--world-model", "torch", "--world-model-option",
+                         "model=all", "--tasks", "6", "--attempts", "3", "--seed", "3", *extra)
 
 
 @pytest.mark.skipif("phyre" not in registry().names("environments"), reason="needs icprl-envs-phyre installed")
