@@ -12,6 +12,12 @@ Policy: an episode of the shipped `all` checkpoint's torch policy on PHYRE's fir
 same scene (512 actions ranked per attempt), with the world model's remembered logits (the default) against
 `remember=0` (the baseline, every attempt recomputed), the same attempts in the same run; the script checks that both
 answer the same.
+
+Fixed passes: the price of a pair's logits having the same bits in any batch (`world_model.bin_logits` sends
+exactly ROWS rows through the network per pass, the last pass padded). The shipped `all` network on PHYRE's first
+test scene, best of 5 alternating rounds, one thread: its 512 actions (a policy decision) and 12 of them (a
+search's few fresh queries), against the baseline of the same network in passes of up to 256 rows, unpadded (the rule
+before), in the same run.
 """
 
 from __future__ import annotations
@@ -36,9 +42,9 @@ from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, SearchCo
 from icprl_core.plugins import registry  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 from icprl_models_torch import checkpoint  # noqa: E402
-from icprl_models_torch.model import ModelConfig, WorldModelNet  # noqa: E402
+from icprl_models_torch.model import ModelConfig, WorldModelNet, encode_images, encode_text, members  # noqa: E402
 from icprl_models_torch.policy import TorchPolicy  # noqa: E402
-from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel  # noqa: E402
+from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel, bin_logits, query_text  # noqa: E402
 
 QUERIES = 256
 
@@ -78,6 +84,7 @@ def main() -> None:
     print(f"one PUCT decision (S = B = 32, J = 12) on the {len(texts)}-action test env: {1e3 * per:.1f} ms, "
           f"world-model queries per decision: {record.attempts[0].search[0]['world_model_queries']}")
     policy_episode()
+    fixed_passes()
 
 
 def policy_episode(attempts: int = 10) -> None:
@@ -97,6 +104,42 @@ def policy_episode(attempts: int = 10) -> None:
     for label, s in seconds.items():
         print(f"  {label:22s} {s:.2f} s")
     print(f"  remembered logits: {seconds['recomputed (baseline)'] / seconds['remembered']:.1f}x faster, same answers")
+
+
+@torch.no_grad()
+def unpadded(net, pairs: list, chunk: int = 256) -> torch.Tensor:
+    """The baseline: the pairs through the network in passes of up to `chunk` rows, the last one as long as it is."""
+    config, observation = net.config, pairs[0][0].observation  # one scene
+    images = encode_images([observation.annotated], config.image_size)
+    states = encode_text([observation.text], config.state_length)
+    texts = encode_text([query_text(r.env, t, config.action_decimals) for r, t in pairs], config.text_length)
+    (member,) = members(net)
+    features, state = member.encode_image(images), member.read_state(states)
+    return torch.cat([member.score(features.expand(len(texts[i : i + chunk]), -1, -1, -1), texts[i : i + chunk],
+                                   state.expand(len(texts[i : i + chunk]), -1)) for i in range(0, len(texts), chunk)])
+
+
+def fixed_passes(rounds: int = 5) -> None:
+    env = registry().make_environment("phyre")
+    task_id = env.task_ids("test")[0]
+    start(env, task_id)
+    request = DecisionRequest(env="phyre", task_id=task_id, protocol=env.protocol, observation=env.observation,
+                              attempt=1, seed=0, codec=env.codec)
+    net = TorchWorldModel(model="all", remember=0).net
+    texts = [env.codec.format(a) for a in env.codec.actions()]
+    print(f"fixed passes, the `all` network on PHYRE {task_id}, best of {rounds}, one thread:")
+    for count in (len(texts), 12):
+        pairs = [(request, text) for text in texts[:count]]
+        best = {"fixed passes": float("inf"), "unpadded (baseline)": float("inf")}
+        for _ in range(rounds):
+            for label, compute in (("fixed passes", lambda: bin_logits(net, pairs, torch.device("cpu"))),
+                                   ("unpadded (baseline)", lambda: unpadded(net, pairs))):
+                started = time.perf_counter()
+                compute()
+                best[label] = min(best[label], time.perf_counter() - started)
+        ratio = best["fixed passes"] / best["unpadded (baseline)"]
+        print(f"  {count} pairs: {1e3 * best['fixed passes']:.1f} ms vs {1e3 * best['unpadded (baseline)']:.1f} ms "
+              f"unpadded ({ratio:.2f}x the baseline's time)")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,9 @@
 """Episodes per second with W local workers: the `local` executor (each worker's OpenMP, OpenBLAS and MKL get
 cpu_count // W threads) against the baseline of a plain spawn process pool running the same batches with the
 libraries' default threads (every worker takes every core: the executor before it shared them). Same jobs, same
-batches, in this run; prints both rates, their ratio, and whether the episodes came out the same.
+batches, in this run; prints both rates, their ratio, and whether the episodes came out the same. The torch world
+model runs at `threads=0` here, torch's own thread count, as any library left alone does (by default it fixes one
+thread of its own, which no executor changes).
 
     python benchmarks/worker_threads.py [--env pooltool] [--tasks 16] [--workers 2] [--world-model torch]
 """
@@ -35,7 +37,9 @@ def main() -> None:
     parser.add_argument("--world-model", default="torch")
     parser.add_argument("--batch-size", type=int, default=8)
     args = parser.parse_args()
-    config = BenchConfig(envs=[args.env], tasks=args.tasks, agent=AgentConfig(world_model=args.world_model))
+    options = {"threads": 0} if args.world_model == "torch" else {}
+    config = BenchConfig(envs=[args.env], tasks=args.tasks,
+                         agent=AgentConfig(world_model=args.world_model, world_model_options=options))
     jobs = plan_jobs(config)
     work = functools.partial(run_batch, config.agent)
     spawn = multiprocessing.get_context("spawn")

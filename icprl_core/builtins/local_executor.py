@@ -23,7 +23,7 @@ def _start_worker(parent: int, threads: int) -> None:
     variables, and exit when the parent is gone (killed, even with SIGKILL) instead of running on.
 
     The variables reach the math libraries a worker loads after it starts (torch, its OpenMP and MKL); without them
-    two workers on two cores run four spinning threads, and a torch world model runs 5.6x slower
+    two workers on two cores run four spinning threads, and a torch world model left at torch's threads runs 3.9x slower
     (`benchmarks/worker_threads.py`)."""
     for name in THREAD_VARIABLES:
         os.environ.setdefault(name, str(threads))
