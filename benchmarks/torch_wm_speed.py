@@ -115,8 +115,9 @@ def unpadded(net, pairs: list, chunk: int = 256) -> torch.Tensor:
     texts = encode_text([query_text(r.env, t, config.action_decimals) for r, t in pairs], config.text_length)
     (member,) = members(net)
     features, state = member.encode_image(images), member.read_state(states)
-    return torch.cat([member.score(features.expand(len(texts[i : i + chunk]), -1, -1, -1), texts[i : i + chunk],
-                                   state.expand(len(texts[i : i + chunk]), -1)) for i in range(0, len(texts), chunk)])
+    index = torch.zeros(len(texts), dtype=torch.long)  # each pair's observation, gathered as bin_logits does
+    return torch.cat([member.score(features[index[i : i + chunk]], texts[i : i + chunk], state[index[i : i + chunk]])
+                      for i in range(0, len(texts), chunk)])
 
 
 def fixed_passes(rounds: int = 5) -> None:
