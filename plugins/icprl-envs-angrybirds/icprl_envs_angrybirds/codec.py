@@ -9,6 +9,7 @@ The discretized space is angle in whole degrees 0–90 and power in steps of 0.0
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import re
 from collections.abc import Sequence
@@ -39,6 +40,13 @@ class Shot(Action):
 
     angle: int = Field(ge=0, le=ANGLE_MAX)
     power: float = Field(ge=0.0, le=1.0)
+
+
+@functools.cache
+def all_shots() -> tuple[Shot, ...]:
+    """The discretized space, built once per process: the torch policy and curation ask for it at every decision,
+    and building the 9,191 validated Shots took about 60 ms each time (0.06 ms to copy the list)."""
+    return tuple(Shot(angle=a, power=p / POWER_STEPS) for a in range(ANGLE_MAX + 1) for p in range(POWER_STEPS + 1))
 
 
 def _nesting(text: str) -> int:
@@ -144,8 +152,8 @@ class AngryBirdsCodec:
         return f"[shoot(angle={action.angle}, power={action.power:.2f})]"
 
     def actions(self) -> list[Shot]:
-        """The whole discretized space: 91 angles × 101 powers."""
-        return [Shot(angle=a, power=p / POWER_STEPS) for a in range(ANGLE_MAX + 1) for p in range(POWER_STEPS + 1)]
+        """The whole discretized space: 91 angles × 101 powers (a copy of the one list, `all_shots`)."""
+        return list(all_shots())
 
     def sample(self, rng: np.random.Generator) -> Shot:
         return Shot(angle=int(rng.integers(ANGLE_MAX + 1)), power=int(rng.integers(POWER_STEPS + 1)) / POWER_STEPS)
