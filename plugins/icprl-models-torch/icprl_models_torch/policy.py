@@ -22,7 +22,7 @@ import torch
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, EnumerableCodec, InvalidAction
 from icprl_models_torch.model import row_expected_p
-from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel
+from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel, count
 
 DEFAULT_MODEL = "all"
 
@@ -32,9 +32,7 @@ class TorchPolicy:
 
     def __init__(self, model: str | None = None, candidates: int = 2048, temperature: float = 0.3,
                  device: str = "cpu", threads: int = 1, remember: int = REMEMBERED) -> None:
-        candidates, temperature = int(candidates), float(temperature)
-        if candidates < 1:
-            raise ValueError(f"candidates must be at least 1, got {candidates}")
+        candidates, temperature = count("candidates", candidates, least=1), float(temperature)
         if temperature < 0:
             raise ValueError(f"temperature must be non-negative, got {temperature}")
         self.candidates, self.temperature = candidates, temperature

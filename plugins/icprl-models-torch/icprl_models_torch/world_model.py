@@ -20,6 +20,18 @@ ROWS = 16  # rows of every pass through a network's linear layers (the last one 
 REMEMBERED = 65_536  # (observation, action) logits a TorchWorldModel keeps by default, least recently asked dropped
 
 
+def count(name: str, value: object, least: int = 0) -> int:
+    """An integer option of at least `least` (options arrive as text from the command line), or one line naming it."""
+    try:
+        number = int(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be an integer, got {value!r}") from None
+    if number < least:
+        raise ValueError(f"{name} must be non-negative, got {number}" if least == 0 else
+                         f"{name} must be at least {least}, got {number}")
+    return number
+
+
 def query_text(env: str, action_text: str, decimals: dict[str, int] | None = None) -> str:
     """What the network reads of an action: the env's name and the action's canonical text, its decimal numbers
     rounded where `decimals` names the env (ModelConfig.action_decimals: I-PHYRE's recorded solutions time their
@@ -42,11 +54,7 @@ class TorchWorldModel:
 
     def __init__(self, model: str | None = None, device: str = "cpu", threads: int = 1,
                  remember: int = REMEMBERED) -> None:
-        self.remember, self.threads = int(remember), int(threads)
-        if self.remember < 0:
-            raise ValueError(f"remember must be non-negative, got {self.remember}")
-        if self.threads < 0:
-            raise ValueError(f"threads must be non-negative, got {self.threads}")
+        self.remember, self.threads = count("remember", remember), count("threads", threads)
         self.path = checkpoint.resolve(model or None)
         self.net, self.meta = checkpoint.load(self.path)
         self.device = torch.device(device)

@@ -252,6 +252,17 @@ def test_a_negative_remember_is_one_line_from_the_registry():
         registry().build("world_models", "torch", remember=-1)
 
 
+@pytest.mark.parametrize("kind, options, message", [
+    ("world_models", {"threads": "two"}, "threads must be an integer, got 'two'"),
+    ("world_models", {"remember": "1e3"}, "remember must be an integer, got '1e3'"),
+    ("policies", {"candidates": "many"}, "candidates must be an integer, got 'many'"),
+])
+def test_an_option_that_is_not_an_integer_is_one_line_naming_it(kind, options, message):
+    with pytest.raises(RegistryError, match=message) as refused:
+        registry().build(kind, "torch", **options)
+    assert "\n" not in str(refused.value)
+
+
 def test_action_decimals_round_only_the_named_envs_numbers():
     from icprl_models_torch.world_model import query_text
 
