@@ -21,3 +21,16 @@ def one_line(exc: Exception) -> str:
         return first_error(exc)
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
+
+
+def integer(name: str, value: object) -> int:
+    """An option that must be a whole number (the command line hands options over as text: "4" is 4, "2.5" and "two"
+    are refused), or ValueError naming it in one line."""
+    try:
+        number = int(value)
+        whole = number == float(value)
+    except (TypeError, ValueError, OverflowError):
+        whole = False
+    if not whole:
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    return number

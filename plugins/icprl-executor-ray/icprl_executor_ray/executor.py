@@ -26,6 +26,7 @@ from collections.abc import Iterable, Iterator
 from typing import Any
 
 from icprl_core.protocols import ExecutorError
+from icprl_core.validation import integer
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 WAIT_S = 0.5  # ray.wait in short slices, so that Ctrl-C is seen at once
@@ -84,11 +85,8 @@ def installed() -> dict[str, Any]:
 
 
 def _int_option(name: str, value: Any, least: int) -> int:
-    try:
-        number = int(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"ray: --executor-option {name} must be an integer, got {value!r}") from None
-    if number < least or number != float(value):
+    number = integer(f"ray: --executor-option {name}", value)
+    if number < least:
         raise ValueError(f"ray: --executor-option {name} must be an integer of at least {least}, got {value!r}")
     return number
 

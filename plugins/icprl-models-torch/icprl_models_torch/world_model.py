@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from icprl_core.models import DecisionRequest, Prediction, WorldModelQuery
+from icprl_core.validation import integer
 from icprl_models_torch import checkpoint
 from icprl_models_torch.model import Ensemble, WorldModelNet, encode_images, encode_text, members, mixture, sample_p
 
@@ -21,11 +22,8 @@ REMEMBERED = 65_536  # (observation, action) logits a TorchWorldModel keeps by d
 
 
 def count(name: str, value: object, least: int = 0) -> int:
-    """An integer option of at least `least` (options arrive as text from the command line), or one line naming it."""
-    try:
-        number = int(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an integer, got {value!r}") from None
+    """An integer option of at least `least` (`icprl_core.validation.integer`), or one line naming it."""
+    number = integer(name, value)
     if number < least:
         raise ValueError(f"{name} must be non-negative, got {number}" if least == 0 else
                          f"{name} must be at least {least}, got {number}")
