@@ -20,9 +20,9 @@ is an attempt (Pooltool), the step's own outcome. The keyframes are those of the
 Dataset format `icprl-wm-v1` (a folder):
 - `manifest.json`: format and the configuration (envs, split, tasks, cap, seed, annotator, env options);
   `--resume` refuses a different one.
-- `examples.jsonl`: one example per line: `id`, `env`, `task_id`, `action_text`, `label` (1 solved, 0 failed),
-  `progress`, `events` (the simulator's sentences), `annotation` (the annotator's text), `observation_text`,
-  `initial` and `annotated` (PNG paths of the decision state's images, relative to the folder), `prefix` (the
+- `examples.jsonl`: one example per line, the tasks in the split's order whatever the workers: `id`, `env`,
+  `task_id`, `action_text`, `label` (1 solved, 0 failed), `progress`, `events` (the simulator's sentences),
+  `annotation` (the annotator's text), `observation_text`, `initial` and `annotated` (PNG paths of the decision state's images, relative to the folder), `prefix` (the
   attempt's actions before the decision; empty: the task's initial state) and `frames` (the 5
   keyframe PNG paths; empty in a dataset curated with `frames: false`, the paper's "w/o 5 Frames" ablation).
 - `done.jsonl`: one line per finished task (`env`, `task_id`, `examples`), what `--resume` skips.
@@ -289,8 +289,12 @@ def curate(
     executor_options: dict[str, Any] | None = None,
 ) -> dict[str, int]:
     """Curate a dataset into `out` (resumable) on an executor, built as `icprl bench` builds it (`workers` and the
-    executor's own options), in batches of one task, so that a kill loses at most the tasks in flight; returns counts
-    of tasks, positives and negatives."""
+    executor's own options), in batches of one task; returns counts of tasks, positives and negatives.
+
+    Tasks are written in the split's order, whatever order the workers finish them in: a trainer reads the examples in
+    file order, so a dataset whose order followed the workers would train other weights on another machine. A kill
+    loses the tasks in flight and those finished behind one of them; what was written is a prefix of that order, so a
+    resumed dataset has the same bytes as one curated at once."""
     reg = registry()
     for env_name in config.envs:
         reg.get("environments", env_name)
@@ -305,9 +309,14 @@ def curate(
     runner = reg.build("executors", executor, workers=workers, **(executor_options or {}))
     if hasattr(runner, "prepare"):
         runner.prepare({"environments": list(config.envs), "annotators": [config.annotator]})
+    place = {job: i for i, job in enumerate(jobs)}
+    finished: dict[int, tuple[str, str, list[dict], dict[str, bytes]]] = {}
     try:
         for results in runner.run(functools.partial(curate_batch, config), [[job] for job in jobs]):
-            for env_name, task_id, examples, files in results:
+            for result in results:
+                finished[place[result[0], result[1]]] = result
+            while counts["tasks"] in finished:  # the next task in the split's order is done: write it
+                env_name, task_id, examples, files = finished.pop(counts["tasks"])
                 for path, data in files.items():  # images first: an example never names a missing file
                     (out / path).parent.mkdir(parents=True, exist_ok=True)
                     (out / path).write_bytes(data)

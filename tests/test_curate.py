@@ -159,3 +159,19 @@ def test_a_prefix_that_ends_the_attempt_leaves_no_decision_state():
     solving = solving_actions(env, task, 1, np.random.default_rng(0))
     assert replay(env, task, []) and replay(env, task, solving)
     assert not replay(env, task, solving * 3)  # solved at the second step: the third is never taken, nor refused
+
+
+@installed("cutrope")
+def test_the_dataset_keeps_the_split_s_order_whatever_order_the_workers_finish_in(tmp_path, monkeypatch):
+    from icprl_core.builtins.local_executor import LocalExecutor
+
+    args = ["curate", "--env", "cutrope", "--split", "train", "--tasks", "4", "--cap", "1", "--no-frames"]
+    assert CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "in-order")]).exit_code == 0
+
+    def backwards(self, work, batches):  # the last task finishes first, as a slow first task on two workers does
+        yield from reversed([work(batch) for batch in batches])
+
+    monkeypatch.setattr(LocalExecutor, "run", backwards)
+    assert CliRunner().invoke(cli, [*args, "--out", str(tmp_path / "backwards")]).exit_code == 0
+    first, second = ((tmp_path / name / "examples.jsonl").read_text() for name in ("in-order", "backwards"))
+    assert first == second and len({json.loads(line)["task_id"] for line in first.splitlines()}) >= 2
