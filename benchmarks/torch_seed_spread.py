@@ -4,7 +4,7 @@ each model on the envs' test splits: the torch policy alone (`torch`) and, with 
 torch policy + the same model as its world model (PUCT, each env's default strategy: agent_comparison.py's
 `torch+torch-all` row). The checkpoint itself is the baseline, run in the same invocation.
 
-    python benchmarks/torch_seed_spread.py --root DIR [--model all] [--seeds 1,2] [--envs kinetix,cutrope,iphyre,pooltool]
+    python benchmarks/torch_seed_spread.py --root DIR [--model all/recipe] [--seeds 1,2] [--envs kinetix,cutrope,iphyre,pooltool]
                                            [--agents torch[,torch+torch]] [--runs 3] [--workers 2] [--threads 2]
                                            [--out DIR]
 
@@ -33,9 +33,13 @@ AGENTS = ("torch", "torch+torch")
 
 
 def recipe(model: str) -> tuple[Path, dict]:
-    """The checkpoint's folder and what train-wm was given: data paths and options (seed and threads left out)."""
+    """The checkpoint's folder and what train-wm was given: data paths and options (seed and threads left out). A
+    routed checkpoint has one recipe per network: one of them is named (`all/recipe`)."""
     path = checkpoint.resolve(model)
     meta = checkpoint.load(path)[1]
+    if "routes" in meta:
+        raise ValueError(f"{model} is a routed checkpoint, a recipe per network ({', '.join(meta['members'])}): name one "
+                         f"of its networks, {model}/{meta['default']} say")
     options = {k: v for k, v in meta["options"].items() if k not in ("seed", "threads")}
     return path, {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"], **options}
 
@@ -77,7 +81,7 @@ def figures_of(agent_config: AgentConfig, envs: list[str], args: argparse.Namesp
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--root", type=Path, required=True)
-    parser.add_argument("--model", default="all", help="a shipped checkpoint's name or a checkpoint folder")
+    parser.add_argument("--model", default="all/recipe", help="a shipped checkpoint's name or a checkpoint folder")
     parser.add_argument("--seeds", default="1,2")
     parser.add_argument("--envs", default="kinetix,cutrope,iphyre,pooltool")
     parser.add_argument("--agents", default="torch", help=f"comma-separated, among {', '.join(AGENTS)}")
@@ -92,7 +96,10 @@ def main() -> None:
     unknown = [label for label in labels if label not in AGENTS]
     if unknown:  # refused before any training
         raise SystemExit(f"unknown agent {unknown[0]!r}: choose among {', '.join(AGENTS)}")
-    path, options = recipe(args.model)
+    try:
+        path, options = recipe(args.model)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
     data = options.pop("data")
     root = args.root.resolve()
     options["more_data"] = [str(root / p) for p in options["more_data"]]

@@ -6,7 +6,7 @@ of every model on every recipe's examples of those tasks, and agent_comparison.p
 model, torch policy + model; MOCK alone once) run on those tasks by icprl's runner. The unchanged recipe is the
 baseline, trained and run in the same invocation.
 
-    python benchmarks/torch_validation_share.py --root DIR --env ENV --tasks N [--model all]
+    python benchmarks/torch_validation_share.py --root DIR --env ENV --tasks N [--model all/recipe]
         [--variant 'NAME:KEY=VALUE[;KEY=VALUE...]' ...] [--agents mock,mock+torch-all,torch,torch+torch-all]
         [--runs 3] [--workers 2] [--invalid-share 0.0] [--threads 1] [--out DIR]
 
@@ -84,7 +84,8 @@ def main() -> None:
     parser.add_argument("--root", type=Path, required=True)
     parser.add_argument("--env", required=True, help="the env whose first --tasks train tasks are held out")
     parser.add_argument("--tasks", type=int, required=True)
-    parser.add_argument("--model", default="all", help="the checkpoint whose recipe is varied: a name or a folder")
+    parser.add_argument("--model", default="all/recipe",
+                        help="the checkpoint whose recipe is varied: a name or a folder")
     parser.add_argument("--variant", action="append", default=[], help="NAME:KEY=VALUE[;KEY=VALUE...] (repeatable)")
     parser.add_argument("--agents", default=AGENTS, help="agent_comparison.py's labels, comma-separated ('' for none)")
     parser.add_argument("--runs", type=int, default=3)
@@ -112,7 +113,10 @@ def main() -> None:
         parser.error(str(exc))
     out = (args.out or Path(tempfile.mkdtemp(prefix="icprl-validation-"))).resolve()
     root = args.root.resolve()
-    path, options = recipe(args.model)
+    try:
+        path, options = recipe(args.model)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
     seed = checkpoint.load(path)[1]["seed"]
     datasets = [options.pop("data"), *options.pop("more_data")]
     options.pop("heldout_data")

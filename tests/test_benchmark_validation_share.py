@@ -102,3 +102,15 @@ def test_a_wrong_agent_label_is_one_line_before_any_training(root, tmp_path, lab
     done = run(root, "--agents", f"mock,{label}", "--out", str(tmp_path / "out"))
     assert done.returncode == 2 and message in done.stderr.splitlines()[-1]
     assert not (tmp_path / "out" / "models").exists()
+
+
+def test_a_routed_checkpoint_is_refused_naming_its_networks(root, tmp_path):
+    import shutil
+
+    shutil.copytree(root / "tiny", tmp_path / "routed" / "net")
+    (tmp_path / "routed" / "routes.json").write_text(json.dumps({"routes": {"cutrope": "net"}, "default": "net"}))
+    done = subprocess.run([sys.executable, str(SCRIPT), "--root", str(root), "--env", "cutrope", "--tasks", "2",
+                           "--model", str(tmp_path / "routed")], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2 and done.stderr.splitlines()[-1].endswith(
+        "routed is a routed checkpoint, a recipe per network (net): name one of its networks, "
+        f"{tmp_path / 'routed'}/net say")

@@ -1,23 +1,41 @@
-"""Checkpoints: `config.json` (the network's config and where the weights came from) beside `model.safetensors`.
+"""Checkpoints: `config.json` (the network's config and where the weights came from) beside `model.safetensors`; or
+a routed one, `routes.json` beside such checkpoints in its subfolders, each serving the envs routes.json names
+(model.Routed).
 
-Shipped checkpoints live in `checkpoints/<name>/` of this package: `phyre-iphyre` (the paper's setup, the default)
-and `all` (trained on the train splits of all six envs). `model=NAME` picks one by name, any other value is a folder.
+Shipped checkpoints live in `checkpoints/<name>/` of this package: `phyre-iphyre` (the paper's setup, the default),
+`all` (routed: networks trained on the train splits of all six envs) and `all-ensemble`. `model=NAME` picks one by
+name, `NAME/MEMBER` one network of a shipped routed checkpoint (`all/recipe`), any other value is a folder.
 """
 
 from __future__ import annotations
 
 import json
+import re
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, ValidationError
 from safetensors.torch import load_file, save_file
 
-from icprl_models_torch.model import Ensemble, ModelConfig, WorldModelNet, build
+from icprl_core.validation import first_error
+from icprl_models_torch.model import Ensemble, ModelConfig, Routed, WorldModelNet, build
 
 WEIGHTS = "model.safetensors"
 CONFIG = "config.json"
+ROUTES = "routes.json"
 DEFAULT = "phyre-iphyre"
+MEMBER = r"^[A-Za-z0-9][A-Za-z0-9_-]*$"  # a subfolder of the routed checkpoint, never a path out of it
+Member = Annotated[str, StringConstraints(pattern=MEMBER)]
+
+
+class Routes(BaseModel):
+    """routes.json: which subfolder's network serves which env (`routes`), and which serves the rest (`default`)."""
+
+    model_config = ConfigDict(extra="forbid")
+    routes: dict[str, Member] = Field(default_factory=dict)
+    default: Member
+    why: str = ""
 
 
 def shipped(name: str = DEFAULT) -> Path:
@@ -28,17 +46,20 @@ def shipped(name: str = DEFAULT) -> Path:
 def shipped_names() -> list[str]:
     """The names of the checkpoints shipped inside this package."""
     root = Path(str(resources.files("icprl_models_torch").joinpath("checkpoints")))
-    return sorted(p.name for p in root.iterdir() if (p / WEIGHTS).exists())
+    return sorted(p.name for p in root.iterdir() if (p / WEIGHTS).exists() or (p / ROUTES).exists())
 
 
 def resolve(model: str | Path | None) -> Path:
     """The folder of `model`: the default when None, a shipped checkpoint by its name (a bare name, no path
-    separator: `./all` is the folder `all`), else the path itself."""
+    separator: `./all` is the folder `all`) or one network of it (`all/recipe`, unless that path exists here), else
+    the path itself."""
     if model is None:
         return shipped()
     text = str(model)
-    if "/" not in text and "\\" not in text and text in shipped_names():
-        return shipped(text)
+    if "\\" not in text:
+        name, _, member = text.partition("/")
+        if name in shipped_names() and (not member or re.match(MEMBER, member) and not Path(text).exists()):
+            return shipped(name) / member if member else shipped(name)
     return Path(model)
 
 
@@ -48,8 +69,12 @@ def save(net: WorldModelNet | Ensemble, folder: Path, meta: dict[str, Any]) -> N
     (folder / CONFIG).write_text(json.dumps({"model": net.config.model_dump(), **meta}, indent=2) + "\n")
 
 
-def load(folder: Path) -> tuple[WorldModelNet | Ensemble, dict[str, Any]]:
+def load(folder: Path) -> tuple[WorldModelNet | Ensemble | Routed, dict[str, Any]]:
+    """The network and its config.json; of a routed checkpoint, a Routed network and routes.json with each network's
+    config.json under "members"."""
     folder = Path(folder)
+    if (folder / ROUTES).exists():
+        return load_routed(folder)
     if not (folder / WEIGHTS).exists() or not (folder / CONFIG).exists():
         raise FileNotFoundError(f"{folder}: not a torch world-model checkpoint (needs {CONFIG} and {WEIGHTS}; "
                                 f"shipped by name: {', '.join(shipped_names())})")
@@ -58,3 +83,17 @@ def load(folder: Path) -> tuple[WorldModelNet | Ensemble, dict[str, Any]]:
     net.load_state_dict(load_file(str(folder / WEIGHTS)))
     net.eval()
     return net, meta
+
+
+def load_routed(folder: Path) -> tuple[Routed, dict[str, Any]]:
+    try:
+        routes = Routes.model_validate_json((folder / ROUTES).read_text())
+    except ValidationError as exc:
+        raise ValueError(f"{folder / ROUTES}: {first_error(exc)}") from None
+    nets, metas = {}, {}
+    for name in sorted({*routes.routes.values(), routes.default}):
+        if (folder / name / ROUTES).exists():
+            raise ValueError(f"{folder / name}: a routed checkpoint's network is a checkpoint of one network, "
+                             "not another routed one")
+        nets[name], metas[name] = load(folder / name)
+    return Routed(nets, routes.routes, routes.default), {**routes.model_dump(), "members": metas}

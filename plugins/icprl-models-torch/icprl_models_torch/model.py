@@ -149,6 +149,37 @@ class Ensemble(nn.Module):
         return mixture([member(images, texts, states) for member in self.members])
 
 
+class Routed(nn.Module):
+    """Networks that each serve some envs (checkpoint.py's routed checkpoints): `routes` names an env's network, every
+    other env is served by `default`. Why: a recipe change can help one env and hurt others (sampled PHYRE curation,
+    the package README); routing gives that env its better network without the losses elsewhere. The networks read
+    the same inputs (their configs agree but for `members`), so one encoding of a dataset serves them all."""
+
+    def __init__(self, nets: dict[str, WorldModelNet | Ensemble], routes: dict[str, str], default: str) -> None:
+        super().__init__()
+        unknown = sorted({*routes.values(), default} - set(nets))
+        if unknown:
+            raise ValueError(f"routes name networks it does not have: {', '.join(unknown)} "
+                             f"(it has {', '.join(sorted(nets))})")
+        inputs = {name: net.config.model_copy(update={"members": 1}) for name, net in nets.items()}
+        differ = sorted(name for name, config in inputs.items() if config != inputs[default])
+        if differ:
+            raise ValueError(f"routed networks must read the same inputs: {', '.join(differ)} and {default} have "
+                             "different configs")
+        self.nets = nn.ModuleDict(nets)
+        self.routes, self.default = dict(routes), default
+        self.config = nets[default].config
+
+    def serving(self, env: str) -> str:
+        """The name of the network that answers for `env`."""
+        return self.routes.get(env, self.default)
+
+
+def serving(net: WorldModelNet | Ensemble | Routed, env: str) -> WorldModelNet | Ensemble:
+    """The network that answers for `env`: a routed checkpoint's network for it, any other network itself."""
+    return net.nets[net.serving(env)] if isinstance(net, Routed) else net
+
+
 def build(config: ModelConfig) -> WorldModelNet | Ensemble:
     """The network a config describes: one WorldModelNet, or an Ensemble of `members` of them."""
     return Ensemble(config) if config.members > 1 else WorldModelNet(config)

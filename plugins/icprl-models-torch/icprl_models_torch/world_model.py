@@ -13,7 +13,8 @@ import torch
 from icprl_core.models import DecisionRequest, Prediction, WorldModelQuery
 from icprl_core.validation import integer
 from icprl_models_torch import checkpoint
-from icprl_models_torch.model import Ensemble, WorldModelNet, encode_images, encode_text, members, mixture, sample_p
+from icprl_models_torch.model import (BINS, Ensemble, Routed, WorldModelNet, encode_images, encode_text, members,
+                                      mixture, sample_p)
 
 
 DECIMAL = re.compile(r"\d+\.\d+")
@@ -63,9 +64,9 @@ class TorchWorldModel:
     def logits(self, pairs: Sequence[tuple[DecisionRequest, str]]) -> torch.Tensor:
         """`bin_logits` of the pairs, remembered per observation: where attempts restart from one scene (PHYRE,
         I-PHYRE) the policy ranks the same actions, and a search asks about the same candidates, at every attempt."""
-        seen = {id(request.observation): request for request, _ in pairs}  # hash each observation once
+        seen = {scene(request): request for request, _ in pairs}  # hash each observation once
         digests = {ident: observation_key(request) for ident, request in seen.items()}
-        keys = [digests[id(request.observation)] for request, _ in pairs]
+        keys = [digests[scene(request)] for request, _ in pairs]
         missing: dict[tuple[bytes, str], tuple[DecisionRequest, str]] = {}
         for key, (request, text) in zip(keys, pairs):
             if text not in self.remembered.get(key, {}):
@@ -96,6 +97,11 @@ class TorchWorldModel:
         return [Prediction(p_succ=v, text=f"predicted success probability {v:.2f}") for v in p]
 
 
+def scene(request: DecisionRequest) -> tuple[int, str]:
+    """A decision's observation object and env: what observation_key hashes, unhashed."""
+    return id(request.observation), request.env
+
+
 def observation_key(request: DecisionRequest) -> bytes:
     """What the network reads of a decision besides the action: the env, the annotated image and the text state."""
     o = request.observation
@@ -107,11 +113,27 @@ def observation_key(request: DecisionRequest) -> bytes:
 
 
 @torch.no_grad()
-def bin_logits(net: WorldModelNet | Ensemble, pairs: Sequence[tuple[DecisionRequest, str]],
+def bin_logits(net: WorldModelNet | Ensemble | Routed, pairs: Sequence[tuple[DecisionRequest, str]],
                device: torch.device) -> torch.Tensor:
     """The network's p_succ bin logits (N, 11) for (decision, action text) pairs: what the world model samples from
-    and the policy ranks by (an ensemble's: its members' mixture). The pairs of one decision share an observation,
-    whose image and text state each member encodes once.
+    and the policy ranks by (an ensemble's: its members' mixture; a routed checkpoint's: each pair's env's network,
+    `network_logits`)."""
+    if not isinstance(net, Routed):
+        return network_logits(net, pairs, device)
+    rows: dict[str, list[int]] = {}
+    for i, (request, _) in enumerate(pairs):
+        rows.setdefault(net.serving(request.env), []).append(i)
+    out = torch.empty(len(pairs), len(BINS), device=device)
+    for name, ix in rows.items():
+        out[ix] = network_logits(net.nets[name], [pairs[i] for i in ix], device)
+    return out
+
+
+@torch.no_grad()
+def network_logits(net: WorldModelNet | Ensemble, pairs: Sequence[tuple[DecisionRequest, str]],
+                   device: torch.device) -> torch.Tensor:
+    """One network's bin logits of the pairs. The pairs of one decision share an observation, whose image and text
+    state each member encodes once.
 
     A pair's logits must not depend on which pairs share its pass, since that depends on the batch, the worker and
     what is remembered: the CPU kernels of a linear layer or a 1-d convolution give a row low bits that depend on the

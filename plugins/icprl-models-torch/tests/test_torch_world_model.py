@@ -12,7 +12,7 @@ from icprl_core.models import BenchmarkProtocol, DecisionRequest, Observation, P
 from icprl_core.plugins import RegistryError, registry
 from icprl_models_torch import checkpoint, world_model
 from icprl_models_torch.model import ModelConfig, WorldModelNet, expected_p, sample_p
-from icprl_models_torch.train import auroc, curate_command, train_world_model
+from icprl_models_torch.train import Tensors, auroc, curate_command, evaluate, load_datasets, train_world_model
 from icprl_models_torch.world_model import TorchWorldModel
 
 GRID = 2
@@ -53,10 +53,10 @@ def write_dataset(folder: Path, tasks: int, seed: int, env: str = "dots", one_ta
     return folder
 
 
-def query(image, text, temperature=0.0, seed=0, observation=None):
+def query(image, text, temperature=0.0, seed=0, observation=None, env="dots"):
     pieces = PromptPieces(system="", task="", action_format="", vla_template="", wm_template="")
     obs = observation or Observation(image=image, annotated=image, text="")
-    request = DecisionRequest(env="dots", task_id="0", observation=obs, attempt=1, seed=0,
+    request = DecisionRequest(env=env, task_id="0", observation=obs, attempt=1, seed=0,
                               protocol=BenchmarkProtocol(name="dots", max_attempts=1, prompts=pieces))
     return WorldModelQuery(request=request, action_text=text, temperature=temperature, seed=seed)
 
@@ -204,11 +204,11 @@ def test_a_task_given_twice_or_held_out_and_trained_on_is_refused(tmp_path):
         train_world_model(data, tmp_path / "m", heldout_data=str(copy), **SMALL)
 
 
-@pytest.mark.parametrize("name", ["all", "all-ensemble"])
-def test_the_all_env_checkpoints_load_by_name_and_their_cards_give_every_env(name):
+@pytest.mark.parametrize("name", ["all/recipe", "all/sampled-phyre", "all-ensemble"])
+def test_the_all_env_networks_load_by_name_and_their_cards_give_every_env(name):
     assert checkpoint.shipped_names() == ["all", "all-ensemble", "phyre-iphyre"]
     wm = TorchWorldModel(model=name)
-    assert wm.path == checkpoint.shipped(name)
+    assert wm.path == checkpoint.shipped(name.split("/")[0]).joinpath(*name.split("/")[1:])
     assert TorchWorldModel().path == checkpoint.shipped("phyre-iphyre")  # the default is unchanged
     envs = ["angrybirds", "cutrope", "iphyre", "kinetix", "phyre", "pooltool"]
     figures = wm.meta["figures"]
@@ -228,8 +228,8 @@ def test_the_all_env_checkpoints_load_by_name_and_their_cards_give_every_env(nam
     assert 0.0 <= p <= 1.0
 
 
-def test_the_shipped_ensemble_s_first_member_is_the_all_checkpoint_and_its_card_gives_each_member():
-    single, ensemble = TorchWorldModel(model="all"), TorchWorldModel(model="all-ensemble")
+def test_the_shipped_ensemble_s_first_member_is_the_all_recipe_network_and_its_card_gives_each_member():
+    single, ensemble = TorchWorldModel(model="all/recipe"), TorchWorldModel(model="all-ensemble")
     assert len(ensemble.net.members) == 3 and ensemble.net.config.model_copy(update={"members": 1}) == single.net.config
     first = ensemble.net.members[0].state_dict()
     assert all(torch.equal(v, first[k]) for k, v in single.net.state_dict().items())
@@ -350,3 +350,81 @@ def test_an_ensemble_of_no_members_is_one_line_on_the_command_line(tmp_path):
     assert result.exit_code == 1
     assert result.output.strip() == "Error: members: Input should be greater than or equal to 1"
     assert not (tmp_path / "m").exists()
+
+
+def routed(folder: Path, routes: dict, nets: dict[str, WorldModelNet]) -> Path:
+    """A routed checkpoint of the given networks (untrained ones from different seeds answer differently)."""
+    for name, net in nets.items():
+        checkpoint.save(net, folder / name, {})
+    (folder / "routes.json").write_text(json.dumps(routes))
+    return folder
+
+
+def untrained(seed: int, channels: int = 8) -> WorldModelNet:
+    torch.manual_seed(seed)
+    return WorldModelNet(ModelConfig(channels=channels, image_size=32))
+
+
+def test_a_routed_checkpoint_answers_each_env_with_its_network_in_any_batch(tmp_path):
+    folder = routed(tmp_path / "r", {"routes": {"dots": "for-dots"}, "default": "rest"},
+                    {"for-dots": untrained(1), "rest": untrained(2)})
+    wm = TorchWorldModel(model=str(folder))
+    assert type(wm.net).__name__ == "Routed" and wm.meta["routes"] == {"dots": "for-dots"}
+    obs = Observation(image=dot_image(1), annotated=dot_image(1), text="")
+    mixed = [query(None, f"Cell: {c}", observation=obs, env=env) for c in (1, 2) for env in ("dots", "squares")]
+    answers = [p.p_succ for p in wm.predict(mixed)]
+    for name, env in (("for-dots", "dots"), ("rest", "squares")):
+        alone = TorchWorldModel(model=str(folder / name)).predict([q for q in mixed if q.request.env == env])
+        assert [a for a, q in zip(answers, mixed) if q.request.env == env] == [p.p_succ for p in alone]
+    assert answers[0] != answers[1]  # the same scene and action, two envs, two networks
+
+
+def test_a_routed_checkpoint_is_evaluated_per_env_by_the_network_that_serves_it(tmp_path):
+    folder = routed(tmp_path / "r", {"routes": {"dots": "for-dots"}, "default": "rest"},
+                    {"for-dots": untrained(1), "rest": untrained(2)})
+    datasets = load_datasets([write_dataset(tmp_path / "dots", 6, 0), write_dataset(tmp_path / "sq", 6, 1, env="sq")])
+    net, meta = checkpoint.load(folder)
+    figures = evaluate(net, Tensors(datasets, net.config))["by_env"]
+    for name, env in (("for-dots", "dots"), ("rest", "sq")):
+        member = checkpoint.load(folder / name)[0]
+        assert figures[env] == evaluate(member, Tensors(datasets, member.config))["by_env"][env]
+    assert set(meta["members"]) == {"for-dots", "rest"}
+
+
+@pytest.mark.parametrize("routes, nets, message", [
+    ({"routes": {"dots": "../elsewhere"}, "default": "rest"}, {"rest": 8},
+     r"routes.json: routes.dots: String should match pattern"),
+    ({"route": {"dots": "rest"}, "default": "rest"}, {"rest": 8}, r"routes.json: route: Extra inputs are not permitted"),
+    ({"routes": {"dots": "wide"}, "default": "rest"}, {"rest": 8, "wide": 16},
+     r"routed networks must read the same inputs: wide and rest have different configs"),
+    ({"routes": {"dots": "gone"}, "default": "rest"}, {"rest": 8}, r"gone: not a torch world-model checkpoint"),
+])
+def test_a_wrong_routed_checkpoint_is_one_line_from_the_registry(tmp_path, routes, nets, message):
+    folder = routed(tmp_path / "r", routes, {name: untrained(0, channels) for name, channels in nets.items()})
+    with pytest.raises(RegistryError, match=r"^world model .torch.: .*" + message):
+        registry().build("world_models", "torch", model=str(folder))
+
+
+def test_a_routed_checkpoint_s_network_is_one_network(tmp_path):
+    inner = routed(tmp_path / "r" / "inner", {"default": "rest"}, {"rest": untrained(0)})
+    (tmp_path / "r" / "routes.json").write_text(json.dumps({"default": inner.name}))
+    with pytest.raises(ValueError, match="a routed checkpoint's network is a checkpoint of one network"):
+        checkpoint.load(tmp_path / "r")
+
+
+def test_the_shipped_all_routes_phyre_to_its_sampled_curation_network_and_its_card_gives_each_env():
+    wm = TorchWorldModel(model="all")
+    assert wm.meta["routes"] == {"phyre": "sampled-phyre"} and wm.meta["default"] == "recipe"
+    assert checkpoint.resolve("all/recipe") == checkpoint.shipped("all") / "recipe"
+    members = wm.meta["members"]
+    assert members["sampled-phyre"]["curation"]["wm-train/phyre-sampled"]["solving"] == "sampled"
+    assert members["sampled-phyre"]["options"] == members["recipe"]["options"]  # the recipe, but for its data
+    card = (wm.path / "model_card.md").read_text()
+    for env in ["angrybirds", "cutrope", "iphyre", "kinetix", "phyre", "pooltool"]:
+        name = wm.meta["routes"].get(env, "recipe")
+        auc = members[name]["figures"]["heldout"]["by_env"][env]["auroc"]
+        assert f"| {env} | `{name}` | {auc:.3f} |" in card
+    rebuild = [line for line in card.splitlines() if line.startswith("icprl ")]
+    assert [line for line in rebuild if line.startswith("icprl train-wm")] == [
+        line for m in ("recipe", "sampled-phyre") for line in
+        (wm.path / m / "model_card.md").read_text().splitlines() if line.startswith("icprl train-wm")]
