@@ -38,8 +38,9 @@ def recipe(model: str) -> tuple[Path, dict]:
     path = checkpoint.resolve(model)
     meta = checkpoint.load(path)[1]
     if "routes" in meta:
-        raise ValueError(f"{model} is a routed checkpoint, a recipe per network ({', '.join(meta['members'])}): name one "
-                         f"of its networks, {model}/{meta['default']} say")
+        networks = ", ".join(meta["members"])
+        raise ValueError(f"{model} is a routed checkpoint, a recipe per network ({networks}): name one of its "
+                         f"networks, {model}/{meta['default']} say")
     options = {k: v for k, v in meta["options"].items() if k not in ("seed", "threads")}
     return path, {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"], **options}
 

@@ -22,9 +22,10 @@ Dataset format `icprl-wm-v1` (a folder):
   `--resume` refuses a different one.
 - `examples.jsonl`: one example per line, the tasks in the split's order whatever the workers: `id`, `env`,
   `task_id`, `action_text`, `label` (1 solved, 0 failed), `progress`, `events` (the simulator's sentences),
-  `annotation` (the annotator's text), `observation_text`, `initial` and `annotated` (PNG paths of the decision state's images, relative to the folder), `prefix` (the
-  attempt's actions before the decision; empty: the task's initial state) and `frames` (the 5
-  keyframe PNG paths; empty in a dataset curated with `frames: false`, the paper's "w/o 5 Frames" ablation).
+  `annotation` (the annotator's text), `observation_text`, `initial` and `annotated` (PNG paths of the decision
+  state's images, relative to the folder), `prefix` (the attempt's actions before the decision; empty: the task's
+  initial state) and `frames` (the 5 keyframe PNG paths; empty in a dataset curated with `frames: false`, the
+  paper's "w/o 5 Frames" ablation).
 - `done.jsonl`: one line per finished task (`env`, `task_id`, `examples`), what `--resume` skips.
 - `images/<env>/<task>/...png`.
 """

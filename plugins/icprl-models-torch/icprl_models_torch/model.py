@@ -180,6 +180,16 @@ def serving(net: WorldModelNet | Ensemble | Routed, env: str) -> WorldModelNet |
     return net.nets[net.serving(env)] if isinstance(net, Routed) else net
 
 
+def by_network(net: WorldModelNet | Ensemble | Routed,
+               envs: list[str]) -> list[tuple[WorldModelNet | Ensemble, list[int]]]:
+    """Rows grouped by the network that answers for their env (`serving`): one group where nothing is routed."""
+    groups: dict[int, tuple[WorldModelNet | Ensemble, list[int]]] = {}
+    for i, env in enumerate(envs):
+        network = serving(net, env)
+        groups.setdefault(id(network), (network, []))[1].append(i)
+    return list(groups.values())
+
+
 def build(config: ModelConfig) -> WorldModelNet | Ensemble:
     """The network a config describes: one WorldModelNet, or an Ensemble of `members` of them."""
     return Ensemble(config) if config.members > 1 else WorldModelNet(config)

@@ -26,8 +26,8 @@ from torch.nn import functional as F
 
 from icprl_core.curate import Example, load_examples
 from icprl_models_torch import checkpoint
-from icprl_models_torch.model import (Ensemble, ModelConfig, Routed, WorldModelNet, encode_images, encode_text,
-                                      expected_p, serving)
+from icprl_models_torch.model import (Ensemble, ModelConfig, Routed, WorldModelNet, by_network, encode_images,
+                                      encode_text, expected_p)
 from icprl_models_torch.world_model import query_text
 
 
@@ -133,12 +133,8 @@ def _rates(scores: np.ndarray, labels: np.ndarray) -> dict[str, Any]:
 def evaluate(net: WorldModelNet | Ensemble | Routed, data: Tensors, batch: int = 256) -> dict[str, Any]:
     """Accuracy and AUROC, overall and per env; each example scored by the network that serves its env."""
     net.eval()
-    rows: dict[int, list[int]] = {}
-    for i, env in enumerate(data.envs):
-        rows.setdefault(id(serving(net, env)), []).append(i)
     scores = np.zeros(len(data), dtype=np.float32)
-    for ix in rows.values():
-        network = serving(net, data.envs[ix[0]])
+    for network, ix in by_network(net, data.envs):
         for i in range(0, len(ix), batch):
             part = torch.tensor(ix[i : i + batch])
             scores[part.numpy()] = expected_p(data.logits(network, part)).numpy()

@@ -13,8 +13,8 @@ import torch
 from icprl_core.models import DecisionRequest, Prediction, WorldModelQuery
 from icprl_core.validation import integer
 from icprl_models_torch import checkpoint
-from icprl_models_torch.model import (BINS, Ensemble, Routed, WorldModelNet, encode_images, encode_text, members,
-                                      mixture, sample_p)
+from icprl_models_torch.model import (BINS, Ensemble, Routed, WorldModelNet, by_network, encode_images, encode_text,
+                                      members, mixture, sample_p)
 
 
 DECIMAL = re.compile(r"\d+\.\d+")
@@ -118,14 +118,12 @@ def bin_logits(net: WorldModelNet | Ensemble | Routed, pairs: Sequence[tuple[Dec
     """The network's p_succ bin logits (N, 11) for (decision, action text) pairs: what the world model samples from
     and the policy ranks by (an ensemble's: its members' mixture; a routed checkpoint's: each pair's env's network,
     `network_logits`)."""
-    if not isinstance(net, Routed):
-        return network_logits(net, pairs, device)
-    rows: dict[str, list[int]] = {}
-    for i, (request, _) in enumerate(pairs):
-        rows.setdefault(net.serving(request.env), []).append(i)
+    groups = by_network(net, [request.env for request, _ in pairs])
+    if len(groups) == 1:
+        return network_logits(groups[0][0], pairs, device)
     out = torch.empty(len(pairs), len(BINS), device=device)
-    for name, ix in rows.items():
-        out[ix] = network_logits(net.nets[name], [pairs[i] for i in ix], device)
+    for network, ix in groups:
+        out[ix] = network_logits(network, [pairs[i] for i in ix], device)
     return out
 
 

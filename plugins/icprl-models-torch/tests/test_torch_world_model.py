@@ -394,7 +394,8 @@ def test_a_routed_checkpoint_is_evaluated_per_env_by_the_network_that_serves_it(
 @pytest.mark.parametrize("routes, nets, message", [
     ({"routes": {"dots": "../elsewhere"}, "default": "rest"}, {"rest": 8},
      r"routes.json: routes.dots: String should match pattern"),
-    ({"route": {"dots": "rest"}, "default": "rest"}, {"rest": 8}, r"routes.json: route: Extra inputs are not permitted"),
+    ({"route": {"dots": "rest"}, "default": "rest"}, {"rest": 8},
+     r"routes.json: route: Extra inputs are not permitted"),
     ({"routes": {"dots": "wide"}, "default": "rest"}, {"rest": 8, "wide": 16},
      r"routed networks must read the same inputs: wide and rest have different configs"),
     ({"routes": {"dots": "gone"}, "default": "rest"}, {"rest": 8}, r"gone: not a torch world-model checkpoint"),
