@@ -13,15 +13,22 @@ same scene (512 actions ranked per attempt), with the world model's remembered l
 `remember=0` (the baseline, every attempt recomputed), the same attempts in the same run; the script checks that both
 answer the same.
 
+Own agent: the torch policy and the torch world model on the shipped `all` checkpoint, the PUCT search (the env's
+default strategy, S = B = 32) on PHYRE's first 4 test tasks, 10 attempts each, through the runner, best of 3
+alternating rounds, each from nothing remembered: the two built by the registry, which share one network and its
+remembered logits, against the baseline of a policy and a world model loaded on their own (two networks, two
+memories), the same episodes in the same run; the script checks that both give the same records.
+
 Fixed passes: the price of a pair's logits having the same bits in any batch (`world_model.bin_logits` sends
-exactly ROWS rows through the network per pass, the last pass padded). The shipped `all` network on PHYRE's first
-test scene, best of 5 alternating rounds, one thread: its 512 actions (a policy decision) and 12 of them (a
-search's few fresh queries), against the baseline of the same network in passes of up to 256 rows, unpadded (the rule
-before), in the same run.
+exactly ROWS rows through the network per pass, the last pass padded). The network of the shipped `all` that answers
+PHYRE, on PHYRE's first test scene, best of 5 alternating rounds, one thread: its 512 actions (a policy decision)
+and 12 of them (a search's few fresh queries), against the baseline of the same network in passes of up to 256 rows,
+unpadded (the rule before), in the same run.
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 import tempfile
 import time
@@ -42,7 +49,8 @@ from icprl_core.models import AgentConfig, DecisionRequest, EpisodeJob, SearchCo
 from icprl_core.plugins import registry  # noqa: E402
 from icprl_core.runner import drive, play_episode  # noqa: E402
 from icprl_models_torch import checkpoint  # noqa: E402
-from icprl_models_torch.model import ModelConfig, WorldModelNet, encode_images, encode_text, members  # noqa: E402
+from icprl_models_torch.model import (ModelConfig, WorldModelNet, encode_images, encode_text, members,  # noqa: E402
+                                      serving)
 from icprl_models_torch.policy import TorchPolicy  # noqa: E402
 from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel, bin_logits, query_text  # noqa: E402
 
@@ -84,6 +92,7 @@ def main() -> None:
     print(f"one PUCT decision (S = B = 32, J = 12) on the {len(texts)}-action test env: {1e3 * per:.1f} ms, "
           f"world-model queries per decision: {record.attempts[0].search[0]['world_model_queries']}")
     policy_episode()
+    own_agent()
     fixed_passes()
 
 
@@ -106,6 +115,34 @@ def policy_episode(attempts: int = 10) -> None:
     print(f"  remembered logits: {seconds['recomputed (baseline)'] / seconds['remembered']:.1f}x faster, same answers")
 
 
+def own_agent(tasks: int = 4, attempts: int = 10, rounds: int = 3) -> None:
+    env = registry().make_environment("phyre")
+    config = AgentConfig(policy="torch", world_model="torch", world_model_options={"model": "all"})
+    agent = Agent(registry().build("scoring_strategies", env.protocol.default_strategy), config.search)
+    jobs = [EpisodeJob(env="phyre", task_id=task_id, run=0, seed=k, attempts=attempts)
+            for k, task_id in enumerate(env.task_ids("test")[:tasks])]
+    builds = {"loaded on their own (baseline)": lambda: (TorchPolicy(), TorchWorldModel(model="all")),
+              "one network, shared": lambda: (registry().build("policies", "torch"),
+                                             registry().build("world_models", "torch", model="all"))}
+    best, records = dict.fromkeys(builds, float("inf")), {}
+    for r in range(rounds):  # alternating, each round from nothing remembered (the models are built anew)
+        for label in list(builds)[:: 1 if r % 2 else -1]:
+            policy, wm = builds[label]()
+            started = time.perf_counter()
+            done = [drive([play_episode(env, job, agent, config)], policy, wm)[0] for job in jobs]
+            best[label] = min(best[label], time.perf_counter() - started)
+            records.setdefault(label, [record.model_dump(exclude={"timing"}) for record in done])
+            del policy, wm
+            gc.collect()
+    assert len(set(map(repr, records.values()))) == 1, "sharing the network changed the records"
+    print(f"own agent (torch policy + torch world model, `all`, {env.protocol.default_strategy}, S = B = 32), PHYRE's "
+          f"first {tasks} test tasks x {attempts} attempts, best of {rounds}:")
+    for label, s in best.items():
+        print(f"  {label:32s} {s:.2f} s")
+    base, fast = best["loaded on their own (baseline)"], best["one network, shared"]
+    print(f"  one network: {fast / base:.2f}x the baseline's time, the same records")
+
+
 @torch.no_grad()
 def unpadded(net, pairs: list, chunk: int = 256) -> torch.Tensor:
     """The baseline: the pairs through the network in passes of up to `chunk` rows, the last one as long as it is."""
@@ -126,9 +163,9 @@ def fixed_passes(rounds: int = 5) -> None:
     start(env, task_id)
     request = DecisionRequest(env="phyre", task_id=task_id, protocol=env.protocol, observation=env.observation,
                               attempt=1, seed=0, codec=env.codec)
-    net = TorchWorldModel(model="all", remember=0).net
+    net = serving(TorchWorldModel(model="all", remember=0).net, "phyre")  # the routed checkpoint's PHYRE network
     texts = [env.codec.format(a) for a in env.codec.actions()]
-    print(f"fixed passes, the `all` network on PHYRE {task_id}, best of {rounds}, one thread:")
+    print(f"fixed passes, `all`'s PHYRE network on PHYRE {task_id}, best of {rounds}, one thread:")
     for count in (len(texts), 12):
         pairs = [(request, text) for text in texts[:count]]
         best = {"fixed passes": float("inf"), "unpadded (baseline)": float("inf")}

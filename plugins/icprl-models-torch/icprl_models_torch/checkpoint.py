@@ -63,6 +63,14 @@ def resolve(model: str | Path | None) -> Path:
     return Path(model)
 
 
+def fingerprint(folder: Path) -> tuple[tuple[str, int, int], ...]:
+    """Each file of a checkpoint folder with its size and modification time: a checkpoint written again at the same
+    path is another checkpoint."""
+    folder = Path(folder)
+    files = sorted(p for p in folder.rglob("*") if p.is_file()) if folder.is_dir() else []
+    return tuple((str(p.relative_to(folder)), p.stat().st_size, p.stat().st_mtime_ns) for p in files)
+
+
 def save(net: WorldModelNet | Ensemble, folder: Path, meta: dict[str, Any]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(folder / WEIGHTS))

@@ -14,6 +14,6 @@ def icprl_register_policies(register):
 def icprl_register_world_models(register):
     register(
         "torch",
-        lazy("icprl_models_torch.world_model:TorchWorldModel"),
+        lazy("icprl_models_torch.world_model:shared"),
         trainer=lazy("icprl_models_torch.train:train_world_model"),
     )

@@ -9,7 +9,9 @@ softmax(s / temperature) (temperature 0: the best, n times), so a PUCT search's 
 Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates within the codec's ε of an earlier failed
 attempt are dropped first: the policy does not repeat what the history says failed. The draws use the decision's own
 seed, so answers do not depend on the batch. Scores come from the world model's remembered logits where it has seen
-the scene (`remember`), so an attempt that restarts from it costs no network pass.
+the scene (`remember`), so an attempt that restarts from it costs no network pass; the ranker is the process's world
+model `torch` of the same checkpoint and options (`world_model.shared`), so a search judging with it asks nothing
+the ranking has paid for.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import torch
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, EnumerableCodec, InvalidAction
 from icprl_models_torch.model import row_expected_p
-from icprl_models_torch.world_model import REMEMBERED, TorchWorldModel, count
+from icprl_models_torch.world_model import REMEMBERED, count, shared
 
 DEFAULT_MODEL = "all"
 
@@ -36,7 +38,7 @@ class TorchPolicy:
         if temperature < 0:
             raise ValueError(f"temperature must be non-negative, got {temperature}")
         self.candidates, self.temperature = candidates, temperature
-        self.ranker = TorchWorldModel(model or DEFAULT_MODEL, device=device, threads=threads, remember=remember)
+        self.ranker = shared(model or DEFAULT_MODEL, device=device, threads=threads, remember=remember)
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
         rngs = [np.random.default_rng(request.seed) for request in requests]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import weakref
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 
@@ -95,6 +96,24 @@ class TorchWorldModel:
                                 device=self.device)
         p = sample_p(logits, temperatures, uniforms).clamp(0.0, 1.0).cpu().tolist()
         return [Prediction(p_succ=v, text=f"predicted success probability {v:.2f}") for v in p]
+
+
+_LOADED: weakref.WeakValueDictionary[tuple, TorchWorldModel] = weakref.WeakValueDictionary()
+
+
+def shared(model: str | None = None, device: str = "cpu", threads: int = 1,
+           remember: int = REMEMBERED) -> TorchWorldModel:
+    """The world model `torch` as the registry builds it: one TorchWorldModel per process for each checkpoint (its
+    files as they are on disk) and options, while something holds it. The policy `torch` ranks through the same one,
+    so with one checkpoint for both (the project's own agent) the network is loaded once and the search's questions
+    about the policy's candidates cost no pass; the answers are the same bits either way (`bin_logits`)."""
+    path = checkpoint.resolve(model or None)
+    key = (str(path.resolve()), checkpoint.fingerprint(path), str(device), count("threads", threads),
+           count("remember", remember))
+    world_model = _LOADED.get(key)
+    if world_model is None:
+        world_model = _LOADED[key] = TorchWorldModel(model, device=device, threads=threads, remember=remember)
+    return world_model
 
 
 def scene(request: DecisionRequest) -> tuple[int, str]:

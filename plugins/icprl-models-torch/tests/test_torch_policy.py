@@ -12,6 +12,7 @@ from icprl_core.env import start
 from icprl_core.models import DecisionRequest, HistoryEntry, WorldModelQuery
 from icprl_core.plugins import registry
 from icprl_models_torch.policy import TorchPolicy
+from icprl_models_torch import world_model
 from icprl_models_torch.world_model import TorchWorldModel
 
 
@@ -76,6 +77,24 @@ def test_a_failed_attempt_and_its_neighbourhood_are_not_proposed_again(phyre_req
     # where attempts do not restart from one state (Pooltool's table moves on), the history does not narrow it
     moving = again.model_copy(update={"protocol": again.protocol.model_copy(update={"resets_between_attempts": False})})
     assert greedy.propose([moving], 1)[0][0] == best
+
+
+def test_the_own_agent_s_world_model_asks_no_pass_the_policy_paid_for(phyre_request, monkeypatch):
+    """The policy `torch` and the world model `torch` of one checkpoint share its network and remembered logits: the
+    search's questions about the policy's candidates are answered from memory, as a world model of its own answers."""
+    policy = registry().build("policies", "torch")
+    wm = registry().build("world_models", "torch", model="all")
+    assert wm is policy.ranker
+    assert registry().build("world_models", "torch", model="all/recipe") is not wm
+    candidates = policy.propose([phyre_request], 32)[0]
+    queries = [WorldModelQuery(request=phyre_request, action_text=t, seed=i) for i, t in enumerate(candidates)]
+    passes = []
+    compute = world_model.bin_logits
+    monkeypatch.setattr(world_model, "bin_logits", lambda net, pairs, device: passes.append(len(pairs)) or
+                        compute(net, pairs, device))
+    answers = wm.predict(queries)
+    assert passes == []
+    assert answers == TorchWorldModel(model="all").predict(queries) and passes  # computed, the same answers
 
 
 def test_a_space_larger_than_the_candidates_is_sampled():

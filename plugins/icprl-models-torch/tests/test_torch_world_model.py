@@ -252,6 +252,21 @@ def test_a_negative_remember_is_one_line_from_the_registry():
         registry().build("world_models", "torch", remember=-1)
 
 
+def test_the_registry_s_world_model_is_one_per_checkpoint_and_options_while_held(tmp_path):
+    """What lets the policy `torch` share a run's world model `torch` (test_torch_policy): the same checkpoint files
+    and options give the same object; other options, or the checkpoint written again, another."""
+    folder = tmp_path / "m"
+    checkpoint.save(WorldModelNet(ModelConfig(channels=8)), folder, {})
+    first = registry().build("world_models", "torch", model=str(folder))
+    assert registry().build("world_models", "torch", model=str(folder)) is first
+    assert registry().build("world_models", "torch", model=str(folder), remember=8) is not first
+    assert registry().build("world_models", "torch", model=str(folder), threads=2) is not first
+    checkpoint.save(WorldModelNet(ModelConfig(channels=4)), folder, {})  # trained again into the same folder
+    again = registry().build("world_models", "torch", model=str(folder))
+    assert again is not first and again.net.config.channels == 4
+    assert TorchWorldModel(model=str(folder)) is not again  # built by hand: a world model of its own
+
+
 @pytest.mark.parametrize("kind, options, message", [
     ("world_models", {"threads": "two"}, "threads must be an integer, got 'two'"),
     ("world_models", {"remember": "1e3"}, "remember must be an integer, got '1e3'"),
