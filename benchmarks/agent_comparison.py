@@ -13,6 +13,11 @@ paper's GPT-o3 (#11) and best ICPRL (#36) rows for the env.
 A label may give its policy options, `torch:temperature=0.5+torch-all`, so that two settings of one policy are rows of
 the same invocation.
 
+At --workers 1 the agents run in this process, where the torch agents reading one checkpoint share its network and
+the logits it remembers (`world_model.shared`): the same answers, but an agent's wall time is then lower after one
+that has asked the same questions (the torch policy's rankings, say); at --workers W > 1 each agent's workers are
+its own.
+
 An --out that holds runs already is refused unless --resume is given (then each agent's run is continued, with its
 configuration checked): the "same invocation" ratios must not mix runs silently.
 """
