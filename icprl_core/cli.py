@@ -312,6 +312,10 @@ def report(dirs, out, group_by) -> None:
               default=default(CurateConfig, "states"), show_default=True,
               help="initial: decide in each task's initial state (the paper's); solutions: also in every state a "
               "recorded solving play of a multi-step env passes through.")
+@click.option("--continuation", type=choices(CurateConfig, "continuation"), metavar="KIND",
+              default=default(CurateConfig, "continuation"), show_default=True,
+              help="How a multi-step env's attempt goes on after the labelled action: kept (repeated), or "
+              "lookahead (one more decision, the best next action of the enumerated space, kept).")
 @click.option("--seed", type=int, default=default(CurateConfig, "seed"), show_default=True)
 @click.option("--annotator", default=default(CurateConfig, "annotator"), show_default=True)
 @click.option("--no-frames", is_flag=True, help="Keep no post-action keyframes (the paper's 'w/o 5 Frames' ablation).")
@@ -321,8 +325,8 @@ def report(dirs, out, group_by) -> None:
 @click.option("--env-option", "env_opts", multiple=True, help="KEY=VALUE for every env, or ENV:KEY=VALUE.")
 @click.option("--out", type=click.Path(path_type=Path), required=True)
 @click.option("--resume", is_flag=True, help="Continue the dataset in --out (same configuration), skipping finished tasks.")
-def curate(envs, split, tasks, cap, solving, samples, states, seed, annotator, no_frames, workers, executor, executor_opts,
-           env_opts, out, resume) -> None:
+def curate(envs, split, tasks, cap, solving, samples, states, continuation, seed, annotator, no_frames, workers,
+           executor, executor_opts, env_opts, out, resume) -> None:
     """Curate a balanced world-model dataset (solving and diverse failing actions, keyframes, annotations)."""
     from rich.console import Console
     from rich.progress import Progress
@@ -330,7 +334,8 @@ def curate(envs, split, tasks, cap, solving, samples, states, seed, annotator, n
     from icprl_core.curate import curate as run_curate
 
     config = CurateConfig(envs=list(envs), split=split, tasks=tasks, cap=cap, solving=solving, samples=samples,
-                          states=states, seed=seed, annotator=annotator, frames=not no_frames,
+                          states=states, continuation=continuation, seed=seed, annotator=annotator,
+                          frames=not no_frames,
                           env_options=env_options(env_opts, list(envs)))
     progress = Progress(console=Console(stderr=True))
     bar = progress.add_task("curating", total=None)

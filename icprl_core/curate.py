@@ -15,7 +15,10 @@ The label of an action is the outcome of the attempt it begins when the action i
 (Kinetix, Angry Birds, Cut the Rope) every remaining step of the attempt repeats it (Kinetix holds the controls, Angry
 Birds fires the same shot with the next bird, and where a repeat is not valid, a cut rope say, the world runs on as if
 nothing were done), so p_succ is "this action, kept, solves the task from here"; in a one-step env and where each step
-is an attempt (Pooltool), the step's own outcome. The keyframes are those of the action's own step.
+is an attempt (Pooltool), the step's own outcome. With `continuation="lookahead"` the attempt goes on after the action
+with one more decision taken well: solved when the action solves, or some next action of the enumerated space, kept,
+then does. Why: kept, the first cut of a Cut the Rope level that needs two is a failure whichever cut it is, so the
+label says nothing of the decision most test levels begin with. The keyframes are those of the action's own step.
 
 Dataset format `icprl-wm-v1` (a folder):
 - `manifest.json`: format and the configuration (envs, split, tasks, cap, seed, annotator, env options);
@@ -69,6 +72,9 @@ class CurateConfig(BaseModel):
         default="recorded", description="solving actions from the recorded plays first (the paper's), or sampled only")
     samples: int | None = Field(default=None, ge=1, description="uniform samples tried per task for each label "
                                 f"(default {MAX_SOLVING_TRIES} for solving actions, {MAX_FAILURE_TRIES} for failures)")
+    continuation: Literal["kept", "lookahead"] = Field(
+        default="kept", description="how a multi-step env's attempt goes on after the labelled action: the action "
+        "kept, or one more decision, the best next action of the enumerated space kept (module docstring)")
     states: Literal["initial", "solutions"] = Field(
         default="initial", description="decide in each task's initial state only (the paper's), or also in every "
         "state a recorded solving play passes through (multi-step envs)")
@@ -113,21 +119,39 @@ def replay(env: Any, task_id: str, prefix: Sequence[str] = ()) -> bool:
         env.record_keyframes = keep
 
 
-def simulate_label(env: Any, task_id: str, text: str, prefix: Sequence[str] = ()) -> dict[str, Any]:
+def simulate_label(env: Any, task_id: str, text: str, prefix: Sequence[str] = (),
+                   continuation: str = "kept") -> dict[str, Any]:
     """The info of the action's step from the state after `prefix` (the task's initial state by default), `solved`
-    set by the label (module docstring)."""
+    set by the label under `continuation` (module docstring)."""
     replay(env, task_id, prefix)
     _, terminated, truncated, info = act(env, text)
+    info = {**info, "keyframes": list(info.get("keyframes", []))}
     solved = info["solved"]
-    if env.protocol.max_steps_per_attempt > 1:
-        while not (terminated or truncated or solved):
-            _, terminated, truncated, rest = act(env, text)  # the action kept (module docstring)
-            solved = rest["solved"]
+    if env.protocol.max_steps_per_attempt > 1 and not (terminated or truncated or solved):
+        if continuation == "lookahead":  # the action kept is among the next ones (or waiting is, where it cannot be)
+            solved = any(simulate_label(env, task_id, after, (*prefix, text))["solved"]
+                         for after in next_actions(env, task_id, (*prefix, text)))
+        else:
+            while not (terminated or truncated or solved):
+                _, terminated, truncated, rest = act(env, text)  # the action kept (module docstring)
+                solved = rest["solved"]
     return {**info, "solved": bool(solved)}
 
 
+def next_actions(env: Any, task_id: str, prefix: Sequence[str]) -> list[str]:
+    """The enumerated actions of the state after `prefix` (the lookahead's next decision), no keyframes drawn."""
+    replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes)
+    space = env.codec.actions() if isinstance(env.codec, EnumerableCodec) else None
+    if space is None or len(space) > MAX_ENUMERATION:
+        raise CurateError(f"--continuation lookahead needs at most {MAX_ENUMERATION} enumerated actions per state; "
+                          f"{type(env.codec).__name__} has {'no enumeration' if space is None else len(space)}")
+    env.record_keyframes = False
+    return list(dict.fromkeys(env.codec.format(a) for a in space))
+
+
 def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, sampled: bool = False,
-                    tries: int = MAX_SOLVING_TRIES, prefix: Sequence[str] = ()) -> list[str]:
+                    tries: int = MAX_SOLVING_TRIES, prefix: Sequence[str] = (),
+                    continuation: str = "kept") -> list[str]:
     """Phase 1: the next actions of the recorded plays (those that begin with `prefix`) that solve by the label, else
     those of the discretized space (enumerated, or `tries` uniform samples where it has no enumeration); with
     `sampled`, only the latter; at most `cap`, spread evenly."""
@@ -139,21 +163,22 @@ def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, 
         alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: its last step by itself
         longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
         found = list(dict.fromkeys(
-            alone + [text for text in longer if simulate_label(env, task_id, text, prefix)["solved"]]))
+            alone + [text for text in longer if simulate_label(env, task_id, text, prefix, continuation)["solved"]]))
     if not found:
         replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes)
         space = env.codec.actions() if isinstance(env.codec, EnumerableCodec) else None
         if space is None or len(space) > MAX_ENUMERATION:
             space = [env.codec.sample(rng) for _ in range(tries)]
         texts = dict.fromkeys(env.codec.format(a) for a in space)
-        found = [text for text in texts if simulate_label(env, task_id, text, prefix)["solved"]]
+        found = [text for text in texts if simulate_label(env, task_id, text, prefix, continuation)["solved"]]
     if len(found) > cap:
         found = [found[i] for i in sorted(rng.choice(len(found), cap, replace=False))]
     return found
 
 
 def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Generator,
-                    tries: int = MAX_FAILURE_TRIES, prefix: Sequence[str] = ()) -> list[str]:
+                    tries: int = MAX_FAILURE_TRIES, prefix: Sequence[str] = (),
+                    continuation: str = "kept") -> list[str]:
     """Phase 2: |S| failing actions among `tries` uniform samples, each at distance ≥ ε from every action chosen so
     far."""
     env.record_keyframes = False
@@ -168,7 +193,7 @@ def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Ge
         if any(codec.distance(candidate, other) < codec.epsilon for other in kept):
             continue
         text = codec.format(candidate)
-        solved = simulate_label(env, task_id, text, prefix)["solved"]
+        solved = simulate_label(env, task_id, text, prefix, continuation)["solved"]
         replay(env, task_id, prefix)
         if not solved:
             failures.append(text)
@@ -209,18 +234,20 @@ def curate_state(config: CurateConfig, env: Any, annotator: Any, rng: np.random.
     if not replay(env, task_id, prefix):
         return []
     solutions = solving_actions(env, task_id, config.cap, rng, sampled=config.solving == "sampled",
-                                tries=config.samples or MAX_SOLVING_TRIES, prefix=prefix)
+                                tries=config.samples or MAX_SOLVING_TRIES, prefix=prefix,
+                                continuation=config.continuation)
     if not solutions:
         return []
-    failures = failing_actions(env, task_id, solutions, rng, tries=config.samples or MAX_FAILURE_TRIES, prefix=prefix)
+    failures = failing_actions(env, task_id, solutions, rng, tries=config.samples or MAX_FAILURE_TRIES, prefix=prefix,
+                               continuation=config.continuation)
     replay(env, task_id, prefix)
     state = env.observation
     files[str(folder / "initial.png")] = _png(state.image)
     files[str(folder / "annotated.png")] = _png(state.annotated)
-    env.record_keyframes = config.frames
     examples = []
     for i, text in enumerate(solutions + failures):
-        info = simulate_label(env, task_id, text, prefix)
+        env.record_keyframes = config.frames  # (the lookahead's simulations draw none)
+        info = simulate_label(env, task_id, text, prefix, config.continuation)
         frames = []
         for k, frame in enumerate(info["keyframes"]):
             path = str(folder / f"{i:03d}_k{k + 1}.png")

@@ -153,6 +153,36 @@ def test_states_along_the_recorded_solutions_give_examples_labelled_from_there(t
 
 
 @installed("cutrope")
+def test_lookahead_labels_a_first_cut_by_the_best_next_action_and_reaches_the_manifest(tmp_path):
+    """Kept, the first cut of a level that needs two fails whichever cut it is; with one more decision taken well the
+    recorded play's first cut solves, and the dataset says which continuation labelled it."""
+    env = icprl_core.make("cutrope")
+    task, first = next((t, play[0]) for t in env.task_ids("test") for play in env.solutions(t)
+                       if len(play) == 2 and not simulate_label(env, t, play[0])["solved"])
+    assert simulate_label(env, task, first, continuation="lookahead")["solved"]
+    out = tmp_path / "data"
+    args = ["curate", "--env", "cutrope", "--split", "test", "--tasks", "4", "--no-frames", "--out", str(out)]
+    assert CliRunner().invoke(cli, [*args, "--continuation", "lookahead"]).exit_code == 0
+    assert json.loads((out / "manifest.json").read_text())["continuation"] == "lookahead"
+    examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    assert examples and all(e["frames"] == [] for e in examples)
+    for e in examples:
+        assert simulate_label(env, e["task_id"], e["action_text"], continuation="lookahead")["solved"] == e["label"]
+    assert any(not simulate_label(env, e["task_id"], e["action_text"])["solved"] for e in examples if e["label"])
+    refused = CliRunner().invoke(cli, [*args, "--resume"])
+    assert refused.exit_code != 0 and "continuation changed" in refused.output
+
+
+@installed("angrybirds")
+def test_lookahead_over_a_space_too_large_to_enumerate_is_one_line(tmp_path):
+    args = ["curate", "--env", "angrybirds", "--split", "test", "--tasks", "1", "--no-frames", "--out", str(tmp_path)]
+    refused = CliRunner().invoke(cli, [*args, "--continuation", "lookahead"])
+    assert refused.exit_code != 0
+    assert "Error: --continuation lookahead needs at most 4096 enumerated actions per state" in refused.output
+    assert len(refused.output.strip().splitlines()) == 1
+
+
+@installed("cutrope")
 def test_a_prefix_that_ends_the_attempt_leaves_no_decision_state():
     env = icprl_core.make("cutrope")
     task = "box3-02"
