@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -141,8 +142,8 @@ def main() -> None:
         sources = {**by_env, **data}
         own = root / sources[args.env]
         key = str(own)
-        if key not in val_sets:
-            tag = f"data-{len(val_sets)}"
+        if key not in val_sets:  # named by the curation, so an --out reused with other variants never mixes two
+            tag = "data-" + re.sub(r"[^A-Za-z0-9._-]", "_", sources[args.env])
             val_sets[key] = (subset(own, out / tag / "held", held, keep=True),
                              subset(own, out / tag / "fit", held, keep=False), [])
         val, fit, owners = val_sets[key]

@@ -20,14 +20,15 @@ HELD = 2
 
 @pytest.fixture(scope="module")
 def root(tmp_path_factory):
-    """wm-train/cutrope and wm-train/iphyre, a second curation of cutrope, and a tiny model trained on the first two."""
+    """wm-train/cutrope and wm-train/iphyre, two more curations of cutrope, and a tiny model trained on the first two."""
     from click.testing import CliRunner
 
     from icprl_core.cli import cli
     from icprl_models_torch.train import train_world_model
 
     root = tmp_path_factory.mktemp("validation")
-    for env, seed, folder in (("cutrope", 0, "wm-train"), ("iphyre", 0, "wm-train"), ("cutrope", 1, "wm-alt")):
+    for env, seed, folder in (("cutrope", 0, "wm-train"), ("iphyre", 0, "wm-train"), ("cutrope", 1, "wm-alt"),
+                              ("cutrope", 2, "wm-other")):
         args = ["curate", "--env", env, "--split", "train", "--tasks", "6" if env == "cutrope" else "2",
                 "--cap", "2", "--seed", str(seed), "--no-frames", "--out", str(root / folder / env)]
         assert CliRunner().invoke(cli, args).exit_code == 0
@@ -80,6 +81,24 @@ def test_the_held_out_tasks_are_in_no_model_s_training_and_every_model_is_compar
     again = run(root, "--variant", "small:channels=2", "--agents", "", "--out", str(out))
     assert again.returncode == 0, again.stderr  # a model of the same recipe is not trained again
     assert {name: (out / "models" / name / "model.safetensors").stat().st_mtime_ns for name in weights} == weights
+
+
+def test_an_out_reused_with_another_variant_keeps_each_curation_s_share_apart(root):
+    """An --out of an earlier invocation, run again with a variant of another curation in the same place of the list:
+    each curation's held-out and fit examples stay its own, with its own images (they were written over, under the
+    first curation's images, and the first variant's model then counted as trained on them)."""
+    out = root / "reused"
+    for variant in ("alt:data.cutrope=wm-alt/cutrope", "other:data.cutrope=wm-other/cutrope"):
+        done = run(root, "--variant", variant, "--agents", "", "--out", str(out))
+        assert done.returncode == 0, done.stderr
+    for name, source in (("alt", "wm-alt"), ("other", "wm-other")):
+        config = json.loads((out / "models" / name / "config.json").read_text())
+        fit = next(Path(p) for p in [config["data"], *config["more_data"]] if "fit" in p)
+        for share in (fit, Path(config["heldout_data"])):
+            assert (share / "images").resolve() == (root / source / "cutrope" / "images").resolve()
+            wanted = [line for line in (root / source / "cutrope" / "examples.jsonl").read_text().splitlines()
+                      if line in (share / "examples.jsonl").read_text().splitlines()]
+            assert wanted == (share / "examples.jsonl").read_text().splitlines()
 
 
 @pytest.mark.parametrize("variant, message", [
