@@ -368,11 +368,13 @@ def _finished_tasks(out: Path) -> set[tuple[str, str]]:
     done: set[tuple[str, str]] = set()
     done_path, examples_path = out / "done.jsonl", out / "examples.jsonl"
     if done_path.exists():
+        kept = []
         for line in done_path.read_text().splitlines(keepends=True):
             if line.endswith("\n") and line.strip():
                 item = json.loads(line)
                 done.add((item["env"], item["task_id"]))
-        atomic_write(done_path, "".join(json.dumps({"env": e, "task_id": t}) + "\n" for e, t in sorted(done)))
+                kept.append(line)
+        atomic_write(done_path, "".join(kept))  # in the split's order, each with its count, as written
     if examples_path.exists():
         keep = []
         for line in examples_path.read_text().splitlines(keepends=True):

@@ -41,6 +41,7 @@ def test_curate_builds_a_balanced_diverse_dataset_and_resumes(plugin_venv: Plugi
     assert result.stdout.startswith("12 tasks: ")  # 12 tasks tried; those with no solving action give no examples
     again = plugin_venv.icprl(*args)
     assert again.returncode != 0 and "--resume" in again.stderr
+    whole = {name: (out / name).read_bytes() for name in ("examples.jsonl", "done.jsonl")}
     # a kill after some tasks: drop the last task's done marker and tear the examples file
     done = (out / "done.jsonl").read_text().splitlines()
     (out / "done.jsonl").write_text("\n".join(done[:-1]) + "\n")
@@ -49,6 +50,7 @@ def test_curate_builds_a_balanced_diverse_dataset_and_resumes(plugin_venv: Plugi
     plugin_venv.icprl(*args, "--resume", check=True)
     resumed = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
     assert sorted(e["id"] for e in resumed) == sorted(e["id"] for e in examples)
+    assert {name: (out / name).read_bytes() for name in whole} == whole  # the bytes of a dataset curated at once
 
 
 def test_train_wm_names_the_backends_that_can_train(plugin_venv: PluginVenv, tmp_path):
