@@ -32,9 +32,9 @@ from icprl_models_torch.train import train_world_model
 AGENTS = ("torch", "torch+torch")
 
 
-def recipe(model: str) -> tuple[Path, dict]:
-    """The checkpoint's folder and what train-wm was given: data paths and options (seed and threads left out). A
-    routed checkpoint has one recipe per network: one of them is named (`all/recipe`)."""
+def recipe(model: str) -> tuple[Path, dict, int]:
+    """The checkpoint's folder, what train-wm was given (data paths and options, seed and threads left out) and its
+    seed. A routed checkpoint has one recipe per network: one of them is named (`all/recipe`)."""
     path = checkpoint.resolve(model)
     meta = checkpoint.load(path)[1]
     if "routes" in meta:
@@ -42,7 +42,8 @@ def recipe(model: str) -> tuple[Path, dict]:
         raise ValueError(f"{model} is a routed checkpoint, a recipe per network ({networks}): name one of its "
                          f"networks, {model}/{meta['default']} say")
     options = {k: v for k, v in meta["options"].items() if k not in ("seed", "threads")}
-    return path, {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"], **options}
+    data = {"data": meta["data"], "more_data": meta["more_data"], "heldout_data": meta["heldout_data"]}
+    return path, {**data, **options}, meta["seed"]
 
 
 def agent(label: str, model: Path) -> AgentConfig:
@@ -98,7 +99,7 @@ def main() -> None:
     if unknown:  # refused before any training
         raise SystemExit(f"unknown agent {unknown[0]!r}: choose among {', '.join(AGENTS)}")
     try:
-        path, options = recipe(args.model)
+        path, options, _ = recipe(args.model)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
     data = options.pop("data")

@@ -115,10 +115,9 @@ def main() -> None:
     out = (args.out or Path(tempfile.mkdtemp(prefix="icprl-validation-"))).resolve()
     root = args.root.resolve()
     try:
-        path, options = recipe(args.model)
+        path, options, seed = recipe(args.model)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
-    seed = checkpoint.load(path)[1]["seed"]
     datasets = [options.pop("data"), *options.pop("more_data")]
     options.pop("heldout_data")
     options.pop("holdout", None)  # the held-out tasks are given instead
