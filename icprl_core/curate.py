@@ -138,15 +138,24 @@ def simulate_label(env: Any, task_id: str, text: str, prefix: Sequence[str] = ()
     return {**info, "solved": bool(solved)}
 
 
-def next_actions(env: Any, task_id: str, prefix: Sequence[str]) -> list[str]:
-    """The enumerated actions of the state after `prefix` (the lookahead's next decision), no keyframes drawn."""
-    replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes)
+def enumerated(env: Any, task_id: str, prefix: Sequence[str] = ()) -> list[str] | None:
+    """The distinct texts of the codec's actions in the state after `prefix` (replayed: a codec may read the live
+    state, Cut the Rope's ropes); None where it has no enumeration or more than MAX_ENUMERATION actions."""
+    replay(env, task_id, prefix)
     space = env.codec.actions() if isinstance(env.codec, EnumerableCodec) else None
     if space is None or len(space) > MAX_ENUMERATION:
-        raise CurateError(f"--continuation lookahead needs at most {MAX_ENUMERATION} enumerated actions per state; "
-                          f"{type(env.codec).__name__} has {'no enumeration' if space is None else len(space)}")
-    env.record_keyframes = False
+        return None
     return list(dict.fromkeys(env.codec.format(a) for a in space))
+
+
+def next_actions(env: Any, task_id: str, prefix: Sequence[str]) -> list[str]:
+    """The enumerated actions of the state after `prefix` (the lookahead's next decision), no keyframes drawn."""
+    texts = enumerated(env, task_id, prefix)
+    if texts is None:
+        raise CurateError(f"--continuation lookahead needs at most {MAX_ENUMERATION} enumerated actions per state; "
+                          f"{type(env.codec).__name__} has more, or no enumeration")
+    env.record_keyframes = False
+    return texts
 
 
 def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, sampled: bool = False,
@@ -165,11 +174,9 @@ def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, 
         found = list(dict.fromkeys(
             alone + [text for text in longer if simulate_label(env, task_id, text, prefix, continuation)["solved"]]))
     if not found:
-        replay(env, task_id, prefix)  # a codec may read the live state (Cut the Rope's ropes)
-        space = env.codec.actions() if isinstance(env.codec, EnumerableCodec) else None
-        if space is None or len(space) > MAX_ENUMERATION:
-            space = [env.codec.sample(rng) for _ in range(tries)]
-        texts = dict.fromkeys(env.codec.format(a) for a in space)
+        texts = enumerated(env, task_id, prefix)
+        if texts is None:
+            texts = list(dict.fromkeys(env.codec.format(env.codec.sample(rng)) for _ in range(tries)))
         found = [text for text in texts if simulate_label(env, task_id, text, prefix, continuation)["solved"]]
     if len(found) > cap:
         found = [found[i] for i in sorted(rng.choice(len(found), cap, replace=False))]
