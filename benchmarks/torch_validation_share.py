@@ -8,7 +8,7 @@ baseline, trained and run in the same invocation.
 
     python benchmarks/torch_validation_share.py --root DIR --env ENV --tasks N [--model all/recipe]
         [--variant 'NAME:KEY=VALUE[;KEY=VALUE...]' ...] [--agents mock,mock+torch-all,torch,torch+torch-all]
-        [--runs 3] [--workers 2] [--invalid-share 0.0] [--threads 1] [--out DIR]
+        [--runs 3] [--workers 2] [--invalid-share 0.0] [--threads 1] [--seeds S,S,...] [--out DIR]
 
 A variant's KEY is a train-wm option (`image_size=96`; VALUE read as JSON where it parses), or `data.ENV` for a
 dataset folder (relative to --root) that replaces the recipe's ENV dataset (`data.phyre=wm-sampled/phyre`: the same
@@ -18,6 +18,11 @@ what trains sees of --env is its dataset less the held-out tasks (written under 
 model's per-epoch held-out figures are on its own recipe's held-out examples (nothing is selected on them: the last
 epoch is kept). An --out of an earlier invocation keeps what it trained and ran: a model trained on the same recipe
 is not trained again, and the agents' runs are continued (`--resume`, configurations checked).
+
+--seeds trains each recipe at each seed (the checkpoint's own seed keeps the plain model name, `models/recipe`; the
+others are `models/recipe-seedS`), compares every model's AUROC, and runs each agent that reads a model with each,
+printing its mean over the seeds after them: the training seed alone moves the agents' rows by about as much as the
+recipes the shares compared (the main README), so a difference within the seeds' spread is not one.
 """
 
 from __future__ import annotations
@@ -96,6 +101,8 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=32)
     parser.add_argument("--budget", type=int, default=32)
     parser.add_argument("--threads", type=int, default=1, help="training threads (the shipped recipes: 1)")
+    parser.add_argument("--seeds", default="", help="training seeds, comma-separated (default: the checkpoint's): "
+                        "each recipe is trained and run at each, and the agents' means printed")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     if args.tasks < 1:
@@ -118,6 +125,12 @@ def main() -> None:
         path, options, seed = recipe(args.model)
     except (ValueError, FileNotFoundError) as exc:
         parser.error(str(exc))
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()] or [seed]
+    except ValueError:
+        parser.error(f"--seeds {args.seeds!r}: expected integers, comma-separated")
+    if len(set(seeds)) < len(seeds):
+        parser.error(f"--seeds {args.seeds!r}: a seed given twice")
     datasets = [options.pop("data"), *options.pop("more_data")]
     options.pop("heldout_data")
     options.pop("holdout", None)  # the held-out tasks are given instead
@@ -150,13 +163,15 @@ def main() -> None:
         train_paths = [fit if e == args.env else root / p for e, p in sources.items()]
         recipe_options = {**options, **changes, "more_data": [str(p) for p in train_paths[1:]],
                           "heldout_data": str(val)}
-        model = out / "models" / name
-        if not trained(model, seed, train_paths[0], recipe_options):
-            train_world_model(train_paths[0], model, seed=seed, threads=args.threads, **recipe_options)
-        models.append((name, model))
+        for s in seeds:  # the checkpoint's seed keeps the plain name: an --out of an earlier invocation still serves
+            tag = name if s == seed else f"{name}-seed{s}"
+            model = out / "models" / tag
+            if not trained(model, s, train_paths[0], recipe_options):
+                train_world_model(train_paths[0], model, seed=s, threads=args.threads, **recipe_options)
+            models.append((name, s, tag, model))
 
     torch.set_num_threads(1)
-    nets = [(name, checkpoint.load(model)[0]) for name, model in models]
+    nets = [(tag.replace("-seed", " s"), checkpoint.load(model)[0]) for _, _, tag, model in models]
     print("AUROC on the held-out tasks' examples (rows: whose curation; columns: the model trained by each recipe)")
     print(f"  {'examples of':<24} {'n':>5} {'solving':>7}" + "".join(f" | {name:>12}" for name, _ in nets))
     for val, _, owners in val_sets.values():
@@ -171,16 +186,22 @@ def main() -> None:
     for label in labels:
         policy, _, world_model = parse_label(label)
         reads_model = policy == "torch" or world_model == "torch-all"  # else the same agent for every recipe
-        for name, model in models if reads_model else models[:1]:
+        per_recipe: dict[str, list[tuple[float, float]]] = {}
+        for name, s, tag, model in models if reads_model else models[:1]:
             args.torch_all = str(model)
             config = BenchConfig(envs=[args.env], split="train", tasks=args.tasks, runs=args.runs,
                                  workers=args.workers, agent=agent(label, args))
-            folder = out / "runs" / label / (name if reads_model else "")
+            folder = out / "runs" / label / (tag if reads_model else "")
             summary = run_bench(config, folder, resume=(folder / "config.json").exists())[args.env]
             rates = summary["success_rate_at"]
             k = last_attempt(rates)
-            which = f" ({name})" if reads_model else ""
+            per_recipe.setdefault(name, []).append((rates["1"], rates[str(k)]))
+            which = (f" ({name})" if s == seed else f" ({name}, seed {s})") if reads_model else ""
             print(f"  {label + which:<32} {100 * rates['1']:6.2f}% / {100 * rates[str(k)]:6.2f}% @{k}", flush=True)
+            if reads_model and len(seeds) > 1 and len(per_recipe[name]) == len(seeds):
+                first, last = (100 * sum(r[i] for r in per_recipe[name]) / len(seeds) for i in (0, 1))
+                which = f" ({name}, mean of {len(seeds)} seeds)"
+                print(f"  {label + which:<32} {first:6.2f}% / {last:6.2f}% @{k}", flush=True)
 
 
 if __name__ == "__main__":

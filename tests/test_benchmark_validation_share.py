@@ -101,6 +101,26 @@ def test_an_out_reused_with_another_variant_keeps_each_curation_s_share_apart(ro
             assert wanted == (share / "examples.jsonl").read_text().splitlines()
 
 
+def test_several_seeds_train_each_recipe_at_each_and_print_the_agents_means(root):
+    out = root / "seeds"
+    done = run(root, "--seeds", "0,1", "--agents", "mock,torch", "--runs", "1", "--workers", "1", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    header = next(line for line in lines if line.lstrip().startswith("examples of"))
+    assert [cell.strip() for cell in header.split("|")[1:]] == ["recipe", "recipe s1"]
+    assert [json.loads((out / "models" / m / "config.json").read_text())["seed"] for m in ("recipe", "recipe-seed1")] \
+        == [0, 1]
+    rows = {line.split("%")[0].rsplit(None, 1)[0].strip(): line for line in lines if line.endswith(("@1", "@2"))}
+    assert list(rows) == ["mock", "torch (recipe)", "torch (recipe, seed 1)", "torch (recipe, mean of 2 seeds)"]
+
+    def rate(label):
+        return float(rows[label].split("%")[0].rsplit(None, 1)[1])
+    assert rate("torch (recipe, mean of 2 seeds)") == pytest.approx(
+        (rate("torch (recipe)") + rate("torch (recipe, seed 1)")) / 2, abs=0.01)
+    twice = run(root, "--seeds", "1,1", "--agents", "", "--out", str(out))
+    assert twice.returncode != 0 and "a seed given twice" in twice.stderr
+
+
 @pytest.mark.parametrize("variant, message", [
     ("other:data.iphyre=wm-train/cutrope", "does not hold iphyre"),
     ("other:data.kinetix=wm-train/cutrope", "the recipe has no kinetix dataset to replace"),
