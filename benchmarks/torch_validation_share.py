@@ -171,7 +171,7 @@ def main() -> None:
             models.append((name, s, tag, model))
 
     torch.set_num_threads(1)
-    nets = [(tag.replace("-seed", " s"), checkpoint.load(model)[0]) for _, _, tag, model in models]
+    nets = [(name if s == seed else f"{name} s{s}", checkpoint.load(model)[0]) for name, s, _, model in models]
     print("AUROC on the held-out tasks' examples (rows: whose curation; columns: the model trained by each recipe)")
     print(f"  {'examples of':<24} {'n':>5} {'solving':>7}" + "".join(f" | {name:>12}" for name, _ in nets))
     for val, _, owners in val_sets.values():
