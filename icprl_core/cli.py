@@ -305,7 +305,8 @@ def report(dirs, out, group_by) -> None:
 @click.option("--solving", type=choices(CurateConfig, "solving"), metavar="KIND",
               default=default(CurateConfig, "solving"), show_default=True,
               help="recorded: solving actions from the recorded plays first (the paper's); sampled: from the "
-              "enumeration or uniform samples only, drawn as the failures are.")
+              "enumeration or uniform samples only, drawn as the failures are; both: the recorded ones, then "
+              "sampled ones up to the cap.")
 @click.option("--samples", type=click.IntRange(min=1), default=None,
               help="Uniform samples tried per task for each label (default 400 solving, 200 failing).")
 @click.option("--states", type=choices(CurateConfig, "states"), metavar="KIND",

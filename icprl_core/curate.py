@@ -3,13 +3,14 @@
 Per task: S = the solving actions (the first actions of the env's recorded solving plays that solve by the label
 below, then every action of the discretized space that does, or as many uniform samples where the space has no
 enumeration), capped; F = as many failing actions, each sampled uniformly and kept only when its distance to every
-chosen action is ≥ ε. With `solving="sampled"` S skips the recorded plays (the solving actions of the enumeration
-or of the uniform samples), so that both labels come from one distribution, the one a ranking policy's candidates
-come from: recorded solutions have a form of their own (I-PHYRE's leave blocks unclicked, uniform samples almost
-never do). Each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept, and an
-annotator writes its text (grounding, chain reaction, label). With `states="solutions"` a multi-step env's task also
-gives examples in every state its recorded solving plays pass through (the state after each proper prefix of a play,
-S and F drawn there as at the start), since the search judges actions in such states too.
+chosen action is ≥ ε. With `solving="sampled"` S skips the recorded plays (the solving actions of the enumeration or
+of the uniform samples), so that both labels come from one distribution, the one a ranking policy's candidates come
+from: recorded solutions have a form of their own (I-PHYRE's leave blocks unclicked, uniform samples almost never
+do). With `solving="both"` S is the recorded plays' solving actions and then sampled ones up to the cap, so that a
+model learns both forms. Each action of S ∪ F is simulated from the initial state, its 5 post-action keyframes kept,
+and an annotator writes its text (grounding, chain reaction, label). With `states="solutions"` a multi-step env's
+task also gives examples in every state its recorded solving plays pass through (the state after each proper prefix
+of a play, S and F drawn there as at the start), since the search judges actions in such states too.
 
 The label of an action is the outcome of the attempt it begins when the action is kept: in a multi-step env
 (Kinetix, Angry Birds, Cut the Rope) every remaining step of the attempt repeats it (Kinetix holds the controls, Angry
@@ -68,8 +69,9 @@ class CurateConfig(BaseModel):
     split: str = "train"
     tasks: int | None = Field(default=None, ge=1)
     cap: int = Field(default=16, ge=1, description="at most this many solving actions per task (and as many failures)")
-    solving: Literal["recorded", "sampled"] = Field(
-        default="recorded", description="solving actions from the recorded plays first (the paper's), or sampled only")
+    solving: Literal["recorded", "sampled", "both"] = Field(
+        default="recorded", description="solving actions from the recorded plays first (the paper's), sampled only, "
+        "or both: the recorded ones and then sampled ones up to the cap")
     samples: int | None = Field(default=None, ge=1, description="uniform samples tried per task for each label "
                                 f"(default {MAX_SOLVING_TRIES} for solving actions, {MAX_FAILURE_TRIES} for failures)")
     continuation: Literal["kept", "lookahead"] = Field(
@@ -158,29 +160,35 @@ def next_actions(env: Any, task_id: str, prefix: Sequence[str]) -> list[str]:
     return texts
 
 
-def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, sampled: bool = False,
+def solving_actions(env: Any, task_id: str, cap: int, rng: np.random.Generator, solving: str = "recorded",
                     tries: int = MAX_SOLVING_TRIES, prefix: Sequence[str] = (),
                     continuation: str = "kept") -> list[str]:
     """Phase 1: the next actions of the recorded plays (those that begin with `prefix`) that solve by the label, else
-    those of the discretized space (enumerated, or `tries` uniform samples where it has no enumeration); with
-    `sampled`, only the latter; at most `cap`, spread evenly."""
+    those of the discretized space (enumerated, or `tries` uniform samples where it has no enumeration); `sampled`:
+    only the latter; `both`: the recorded ones, then the space's others; at most `cap`, spread evenly (`both` keeps
+    every recorded one where they are fewer than `cap`, and spreads the others over the rest)."""
     env.record_keyframes = False
     found = []
-    if not sampled:
+    if solving != "sampled":
         n = len(prefix)
         plays = [play[n:] for play in env.solutions(task_id) if len(play) > n and tuple(play[:n]) == tuple(prefix)]
         alone = [play[0] for play in plays if len(play) == 1]  # every recorded play solves: its last step by itself
         longer = dict.fromkeys(play[0] for play in plays if len(play) > 1)
         found = list(dict.fromkeys(
             alone + [text for text in longer if simulate_label(env, task_id, text, prefix, continuation)["solved"]]))
+    recorded: list[str] = []
+    if solving == "both" and len(found) < cap:
+        recorded, found = found, []  # kept whole; the space's other solving actions fill the rest of the cap
     if not found:
         texts = enumerated(env, task_id, prefix)
         if texts is None:
             texts = list(dict.fromkeys(env.codec.format(env.codec.sample(rng)) for _ in range(tries)))
-        found = [text for text in texts if simulate_label(env, task_id, text, prefix, continuation)["solved"]]
-    if len(found) > cap:
-        found = [found[i] for i in sorted(rng.choice(len(found), cap, replace=False))]
-    return found
+        found = [text for text in texts if text not in recorded
+                 and simulate_label(env, task_id, text, prefix, continuation)["solved"]]
+    room = cap - len(recorded)
+    if len(found) > room:
+        found = [found[i] for i in sorted(rng.choice(len(found), room, replace=False))]
+    return recorded + found
 
 
 def failing_actions(env: Any, task_id: str, chosen: list[str], rng: np.random.Generator,
@@ -240,7 +248,7 @@ def curate_state(config: CurateConfig, env: Any, annotator: Any, rng: np.random.
     folder = Path("images") / _safe(env_name) / _safe(task_id) / (f"after{n}" if n else "")
     if not replay(env, task_id, prefix):
         return []
-    solutions = solving_actions(env, task_id, config.cap, rng, sampled=config.solving == "sampled",
+    solutions = solving_actions(env, task_id, config.cap, rng, solving=config.solving,
                                 tries=config.samples or MAX_SOLVING_TRIES, prefix=prefix,
                                 continuation=config.continuation)
     if not solutions:

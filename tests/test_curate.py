@@ -115,7 +115,7 @@ def test_sampled_solving_actions_skip_the_recorded_plays_and_reach_the_manifest(
     task = env.task_ids("train")[0]
     start(env, task)
     recorded = {play[0] for play in env.solutions(task)}
-    found = solving_actions(env, task, 8, np.random.default_rng(0), sampled=True, tries=200)
+    found = solving_actions(env, task, 8, np.random.default_rng(0), solving="sampled", tries=200)
     assert found and not recorded & set(found)
     assert all(simulate_label(env, task, text)["solved"] for text in found)
     out = tmp_path / "data"
@@ -127,6 +127,28 @@ def test_sampled_solving_actions_skip_the_recorded_plays_and_reach_the_manifest(
     assert {e["action_text"] for e in examples if e["label"]}.isdisjoint(recorded)
     refused = CliRunner().invoke(cli, [*args, "--solving", "recorded", "--resume"])
     assert refused.exit_code != 0 and "solving changed" in refused.output
+
+
+@installed("iphyre")
+def test_both_keeps_the_recorded_solving_actions_and_fills_the_cap_with_sampled_ones(tmp_path):
+    env = icprl_core.make("iphyre")
+    task = env.task_ids("train")[0]
+    start(env, task)
+    recorded = solving_actions(env, task, 64, np.random.default_rng(0))
+    both = solving_actions(env, task, len(recorded) + 3, np.random.default_rng(0), solving="both", tries=200)
+    assert both[:len(recorded)] == recorded and len(both) == len(recorded) + 3
+    assert not set(both[len(recorded):]) & set(recorded)
+    assert all(simulate_label(env, task, text)["solved"] for text in both)
+    assert solving_actions(env, task, 1, np.random.default_rng(0), solving="both") == solving_actions(
+        env, task, 1, np.random.default_rng(0))  # more recorded ones (5) than the cap: spread as `recorded` does
+    out = tmp_path / "data"
+    result = CliRunner().invoke(cli, ["curate", "--env", "iphyre", "--tasks", "1", "--cap", "8", "--samples", "100",
+                                      "--no-frames", "--solving", "both", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "manifest.json").read_text())["solving"] == "both"
+    solving = [json.loads(line)["action_text"] for line in (out / "examples.jsonl").read_text().splitlines()
+               if json.loads(line)["label"]]
+    assert set(recorded) <= set(solving) and len(solving) > len(recorded)
 
 
 @installed("kinetix")
