@@ -39,6 +39,7 @@ import torch
 from agent_comparison import agent, assignments, parse_label
 from icprl_core.bench import BenchConfig, run_bench
 from icprl_core.metrics import last_attempt
+from icprl_core.report import rate_cell
 from icprl_core.plugins import registry
 from icprl_models_torch import checkpoint
 from icprl_models_torch.train import Tensors, auroc_text, evaluate, load_datasets, train_world_model
@@ -182,7 +183,8 @@ def main() -> None:
 
     if not labels:
         return
-    print(f"agents on the {len(held)} held-out train tasks, {args.runs} runs (S.R.@1 / S.R. at the last attempt)")
+    print(f"agents on the {len(held)} held-out train tasks, {args.runs} runs (S.R.@1 / S.R. at the last attempt, "
+          "± the runs' standard deviation)")
     for label in labels:
         policy, _, world_model = parse_label(label)
         reads_model = policy == "torch" or world_model == "torch-all"  # else the same agent for every recipe
@@ -197,7 +199,7 @@ def main() -> None:
             k = last_attempt(rates)
             per_recipe.setdefault(name, []).append((rates["1"], rates[str(k)]))
             which = (f" ({name})" if s == seed else f" ({name}, seed {s})") if reads_model else ""
-            print(f"  {label + which:<32} {100 * rates['1']:6.2f}% / {100 * rates[str(k)]:6.2f}% @{k}", flush=True)
+            print(f"  {label + which:<32} {rate_cell(summary, 1):>15} / {rate_cell(summary, k):>15} @{k}", flush=True)
             if reads_model and len(seeds) > 1 and len(per_recipe[name]) == len(seeds):
                 first, last = (100 * sum(r[i] for r in per_recipe[name]) / len(seeds) for i in (0, 1))
                 which = f" ({name}, mean of {len(seeds)} seeds)"

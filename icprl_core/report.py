@@ -72,7 +72,8 @@ def _columns(runs: list[dict[str, Any]]) -> list[tuple[str, int]]:
     return [(env, k) for env, last in sorted(envs.items()) for k in sorted({1, last})]
 
 
-def _cell(s: dict[str, Any] | None, k: int) -> str:
+def rate_cell(s: dict[str, Any] | None, k: int) -> str:
+    """S.R. at attempt k of a summary, ± the runs' standard deviation where there are several runs."""
     if s is None or str(k) not in s["success_rate_at"]:
         return "–"
     mean, std = s["success_rate_at"][str(k)], s["success_rate_at_std"].get(str(k))
@@ -89,7 +90,7 @@ def markdown_table(runs: list[dict[str, Any]], paper_mock: bool = True) -> str:
         lines.append("| MOCK (paper) | – | " + " | ".join(cells) + " |")
     for run in runs:
         any_summary = next(iter(run.values()))
-        cells = [_cell(run.get(env), k) for env, k in columns]
+        cells = [rate_cell(run.get(env), k) for env, k in columns]
         lines.append(f"| {policy_label(any_summary)} | {world_model_label(any_summary)} | " + " | ".join(cells) + " |")
     lines += ["", "| Agent | Env | Episodes | Runs | Avg. Att. | AUCCESS | Errors |", "|---|---|---|---|---|---|---|"]
     for run in runs:
@@ -233,8 +234,8 @@ def group_table(directories: list[Path], runs: list[dict[str, Any]], pattern: st
             s = summarize_env(records).model_dump()
             s["models"] = summary.get(env, {}).get("models", {})
             k = last_attempt(s["success_rate_at"])
-            lines.append(f"| {agent_label(s)} | {env} | {group} | {len(records)} | {_cell(s, 1)} | "
-                         f"{_cell(s, k) if k > 1 else '–'} |")
+            lines.append(f"| {agent_label(s)} | {env} | {group} | {len(records)} | {rate_cell(s, 1)} | "
+                         f"{rate_cell(s, k) if k > 1 else '–'} |")
     return "\n".join(lines) + "\n"
 
 

@@ -101,6 +101,17 @@ def test_an_out_reused_with_another_variant_keeps_each_curation_s_share_apart(ro
             assert wanted == (share / "examples.jsonl").read_text().splitlines()
 
 
+def test_each_agent_row_gives_its_runs_spread(root):
+    out = root / "spread"
+    done = run(root, "--agents", "mock", "--runs", "2", "--workers", "1", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    row = next(line for line in done.stdout.splitlines() if line.lstrip().startswith("mock "))
+    summary = json.loads((out / "runs" / "mock" / "summary.json").read_text())["cutrope"]
+    k = max(summary["success_rate_at"], key=int)
+    spreads = [float(cell.split("±")[1].split()[0]) for cell in row.split(" / ")]
+    assert spreads == [pytest.approx(100 * summary["success_rate_at_std"][key], abs=0.005) for key in ("1", k)]
+
+
 def test_several_seeds_train_each_recipe_at_each_and_print_the_agents_means(root):
     out = root / "seeds"
     done = run(root, "--seeds", "0,1", "--agents", "mock,torch", "--runs", "1", "--workers", "1", "--out", str(out))
