@@ -39,8 +39,8 @@ import torch
 from agent_comparison import agent, assignments, parse_label
 from icprl_core.bench import BenchConfig, run_bench
 from icprl_core.metrics import last_attempt
-from icprl_core.report import rate_cell
 from icprl_core.plugins import registry
+from icprl_core.report import rate_cell
 from icprl_models_torch import checkpoint
 from icprl_models_torch.train import Tensors, auroc_text, evaluate, load_datasets, train_world_model
 from torch_seed_spread import recipe, trained

@@ -146,8 +146,8 @@ def test_both_keeps_the_recorded_solving_actions_and_fills_the_cap_with_sampled_
                                       "--no-frames", "--solving", "both", "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert json.loads((out / "manifest.json").read_text())["solving"] == "both"
-    solving = [json.loads(line)["action_text"] for line in (out / "examples.jsonl").read_text().splitlines()
-               if json.loads(line)["label"]]
+    examples = [json.loads(line) for line in (out / "examples.jsonl").read_text().splitlines()]
+    solving = [e["action_text"] for e in examples if e["label"]]
     assert set(recorded) <= set(solving) and len(solving) > len(recorded)
 
 
