@@ -7,7 +7,9 @@ Per decision, the candidates are the codec's whole discretized space where it ha
 torch world model's format: `model=all` by default, or a folder); the n answers are n draws from
 softmax(s / temperature) (temperature 0: the best, n times), so a PUCT search's prior is the policy's preference.
 Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates within the codec's ε of an earlier failed
-attempt are dropped first: the policy does not repeat what the history says failed. The draws use the decision's own
+attempt are dropped first: the policy does not repeat what the history says failed; with `repel` > 0 it also moves
+away from what failed, each candidate's score lowered by repel · Σ_f exp(−(d(a, f) / ε)² / 2) over the failed
+attempts f (an action near one that failed likely fails too). The draws use the decision's own
 seed, so answers do not depend on the batch. Scores come from the world model's remembered logits where it has seen
 the scene (`remember`), so an attempt that restarts from it costs no network pass; the ranker is the process's world
 model `torch` of the same checkpoint and options (`world_model.shared`), so a search judging with it asks nothing
@@ -33,11 +35,13 @@ class TorchPolicy:
     uses_images = True
 
     def __init__(self, model: str | None = None, candidates: int = 2048, temperature: float = 0.3,
-                 device: str = "cpu", threads: int = 1, remember: int = REMEMBERED) -> None:
-        candidates, temperature = count("candidates", candidates, least=1), float(temperature)
-        if temperature < 0:
+                 repel: float = 0.0, device: str = "cpu", threads: int = 1, remember: int = REMEMBERED) -> None:
+        candidates, temperature, repel = count("candidates", candidates, least=1), float(temperature), float(repel)
+        if not temperature >= 0:
             raise ValueError(f"temperature must be non-negative, got {temperature}")
-        self.candidates, self.temperature = candidates, temperature
+        if not repel >= 0:
+            raise ValueError(f"repel must be non-negative, got {repel}")
+        self.candidates, self.temperature, self.repel = candidates, temperature, repel
         self.ranker = shared(model or DEFAULT_MODEL, device=device, threads=threads, remember=remember)
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
@@ -46,8 +50,11 @@ class TorchPolicy:
         pairs = [(request, text) for request, pool in zip(requests, pools) for text in pool]
         scores = self.scores(pairs) if pairs else np.zeros(0)
         answers, at = [], 0
-        for pool, rng in zip(pools, rngs):
-            answers.append(draw(pool, scores[at : at + len(pool)], n, self.temperature, rng))
+        for request, pool, rng in zip(requests, pools, rngs):
+            own = scores[at : at + len(pool)]
+            if self.repel:
+                own = own - self.repel * nearness(request, pool)
+            answers.append(draw(pool, own, n, self.temperature, rng))
             at += len(pool)
         return answers
 
@@ -82,6 +89,16 @@ def failed_attempts(request: DecisionRequest) -> list:
         except InvalidAction:
             continue
     return out
+
+
+def nearness(request: DecisionRequest, pool: list[str]) -> np.ndarray:
+    """Σ_f exp(−(d(a, f) / ε)² / 2) of each candidate a over the decision's failed attempts f: 1 at a failed action,
+    0.61 one ε away, 0.14 two."""
+    codec, failed = request.codec, failed_attempts(request)
+    if not failed:
+        return np.zeros(len(pool))
+    d = np.array([[codec.distance(codec.parse(text), f) for f in failed] for text in pool]) / codec.epsilon
+    return np.exp(-0.5 * d**2).sum(axis=1)
 
 
 def draw(pool: list[str], scores: np.ndarray, n: int, temperature: float, rng: np.random.Generator) -> list[str]:
