@@ -7,9 +7,10 @@ Per decision, the candidates are the codec's whole discretized space where it ha
 torch world model's format: `model=all` by default, or a folder); the n answers are n draws from
 softmax(s / temperature) (temperature 0: the best, n times), so a PUCT search's prior is the policy's preference.
 Where each attempt starts from the same state (PHYRE, I-PHYRE), candidates within the codec's ε of an earlier failed
-attempt are dropped first: the policy does not repeat what the history says failed; with `repel` > 0 it also moves
-away from what failed, each candidate's score lowered by repel · Σ_f exp(−(d(a, f) / ε)² / 2) over the failed
-attempts f (an action near one that failed likely fails too). The draws use the decision's own
+attempt are dropped first: the policy does not repeat what the history says failed; it also moves away from what
+failed, each candidate's score lowered by repel · Σ_f exp(−(d(a, f) / ε)² / 2) over the failed attempts f (an action
+near one that failed likely fails too; `repel` 1, chosen on validation shares of PHYRE's and I-PHYRE's train splits,
+0 turns it off). The draws use the decision's own
 seed, so answers do not depend on the batch. Scores come from the world model's remembered logits where it has seen
 the scene (`remember`), so an attempt that restarts from it costs no network pass; the ranker is the process's world
 model `torch` of the same checkpoint and options (`world_model.shared`), so a search judging with it asks nothing
@@ -35,7 +36,7 @@ class TorchPolicy:
     uses_images = True
 
     def __init__(self, model: str | None = None, candidates: int = 2048, temperature: float = 0.3,
-                 repel: float = 0.0, device: str = "cpu", threads: int = 1, remember: int = REMEMBERED) -> None:
+                 repel: float = 1.0, device: str = "cpu", threads: int = 1, remember: int = REMEMBERED) -> None:
         candidates, temperature, repel = count("candidates", candidates, least=1), float(temperature), float(repel)
         if not temperature >= 0:
             raise ValueError(f"temperature must be non-negative, got {temperature}")

@@ -84,13 +84,14 @@ def test_repel_moves_the_answers_away_from_a_failed_attempt(phyre_request):
     e^−½ one ε away (PHYRE: the next cell, same radius), about nothing far off."""
     best = TorchPolicy(temperature=0).propose([phyre_request], 1)[0][0]
     again = decision("phyre", history=[HistoryEntry(attempt=1, action_text=best, valid=True)])
+    assert TorchPolicy().repel == 1.0  # the default, chosen on validation shares
     codec, failed = again.codec, again.codec.parse(best)
     beside = codec.format(failed.model_copy(update={"cell": failed.cell + (1 if failed.cell % 8 else -1)}))
     far = codec.format(failed.model_copy(update={"cell": 65 - failed.cell, "radius": 9 - failed.radius}))
     assert nearness(again, [best, beside]) == pytest.approx([1.0, np.exp(-0.5)])
     assert nearness(again, [far])[0] < 0.05 or codec.distance(codec.parse(far), failed) < 2 * codec.epsilon
     assert nearness(phyre_request, [best, beside]).tolist() == [0.0, 0.0]  # no history, nothing to move from
-    plain, repelled = TorchPolicy(temperature=0), TorchPolicy(temperature=0, repel=100.0)
+    plain, repelled = TorchPolicy(temperature=0, repel=0), TorchPolicy(temperature=0, repel=100.0)
     pool = plain.pool(again, np.random.default_rng(again.seed))
     scores = plain.scores([(again, t) for t in pool])
     assert plain.propose([again], 1)[0][0] == pool[int(np.argmax(scores))]
