@@ -3,8 +3,9 @@ MOCK policy-only; MOCK + the oracle world model; MOCK + torch (the paper-setup c
 I-PHYRE); MOCK + torch-all (the checkpoint trained on all six envs); the torch policy alone (the env's actions ranked
 by the torch-all network, no MOCK candidates); torch policy + torch-all, the project's own agent. An agent with a
 world model runs the PUCT search (the env's default strategy unless --strategy). Prints S.R.@1 and S.R.@K of each,
-its wall time in this invocation, the ratios to MOCK policy-only (the baseline measured in the same run) and the
-paper's GPT-o3 (#11) and best ICPRL (#36) rows for the env.
+its wall time in this invocation, the ratios to MOCK policy-only and each agent's share of the MOCK to MOCK + oracle
+gap where --agents ran those (the baselines measured in the same run; none printed without them), and the paper's
+GPT-o3 (#11) and best ICPRL (#36) rows for the env.
 
     python benchmarks/agent_comparison.py --env phyre --runs 3 [--tasks N] [--workers 2] [--torch-all CHECKPOINT]
                                           [--out DIR [--resume]]
@@ -77,6 +78,25 @@ def agent(label: str, args: argparse.Namespace) -> AgentConfig:
                        strategy=args.strategy, search=SearchConfig(samples=args.samples, budget=args.budget))
 
 
+def row_lines(rows: list[tuple[str, float, float, int, float]]) -> list[str]:
+    """One line per (label, S.R.@1, S.R.@K, K, seconds): the ratios to MOCK policy-only and the share of the MOCK to
+    MOCK + oracle gap only where this invocation ran those agents (a ratio to another row would read as MOCK's)."""
+    base = next(((sr1, srk) for label, sr1, srk, _, _ in rows if parse_label(label)[::2] == ("mock", "")), None)
+    oracle = next((srk for label, _, srk, _, _ in rows if parse_label(label)[::2] == ("mock", "oracle")), None)
+    lines = []
+    for label, sr1, srk, k, seconds in rows:
+        r1 = r_k = gap = ""
+        if base is not None:
+            r1 = f" ({sr1 / base[0]:.1f}x MOCK)" if base[0] else " (MOCK 0)"
+            r_k = f" ({srk / base[1]:.2f}x MOCK)" if base[1] else " (MOCK 0)"
+            judged = parse_label(label)[::2] not in (("mock", ""), ("mock", "oracle"))
+            if judged and oracle is not None and oracle > base[1]:
+                gap = f"   closes {100 * (srk - base[1]) / (oracle - base[1]):.0f}% of the MOCK to MOCK+oracle gap"
+        last = f"   S.R.@{k} {100 * srk:6.2f}%{r_k}" if k > 1 else ""
+        lines.append(f"  {label:<16} S.R.@1 {100 * sr1:6.2f}%{r1}{last}   {seconds:6.0f} s{gap}")
+    return lines
+
+
 def paper_lines(env: str) -> list[str]:
     lines = []
     for row in (r for r in TABLE3 if r.row in PAPER_ROWS):
@@ -123,17 +143,9 @@ def main() -> None:
         rows.append((label, summary["success_rate_at"]["1"], summary["success_rate_at"][str(k)], k, seconds))
         episodes = summary["episodes"]
         dirs.append(out / label)
-    base1, basek = rows[0][1], rows[0][2]
     print(f"{args.env}, split {args.split}, {episodes} episodes per agent ({args.runs} runs; wall time of this "
           "invocation per agent)")
-    oracle = next((srk for label, _, srk, _, _ in rows if label == "mock+oracle"), None)
-    for label, sr1, srk, k, seconds in rows:
-        r1 = f"{sr1 / base1:.1f}x" if base1 else "n/a"
-        rk = f"{srk / basek:.2f}x" if basek else "n/a"
-        gap = (f"   closes {100 * (srk - basek) / (oracle - basek):.0f}% of the MOCK to MOCK+oracle gap"
-               if oracle is not None and oracle > basek and label not in ("mock", "mock+oracle") else "")
-        print(f"  {label:<16} S.R.@1 {100 * sr1:6.2f}% ({r1} MOCK)   S.R.@{k} {100 * srk:6.2f}% ({rk} MOCK)"
-              f"   {seconds:6.0f} s{gap}")
+    print("\n".join(row_lines(rows)))
     print("\n".join(paper_lines(args.env)))
     table, plot = merge_report(dirs, out)
     print(f"table {table}, plot {plot}")
