@@ -103,6 +103,13 @@ def plan_jobs(config: BenchConfig) -> list[EpisodeJob]:
     ]
 
 
+def options_text(options: dict[str, Any]) -> str:
+    """`all; repel=0`: a model's `model` option, then the other options the run gave it, sorted, so that two runs of
+    one backend with different settings read apart in tables and plots."""
+    rest = [f"{key}={value}" for key, value in sorted(options.items()) if key != "model"]
+    return "; ".join(([str(options["model"])] if "model" in options else []) + rest)
+
+
 def prepare_out(config: BenchConfig, out: Path, resume: bool) -> list[EpisodeRecord]:
     """Create or reopen the output folder; returns the episodes already recorded there."""
     results = ResultsFile(out / EPISODES)
@@ -168,8 +175,8 @@ def run_bench(
     finished_at: dict[str, float] = {}
 
     agent = config.agent
-    models = {role: str(options["model"]) for role, options in
-              (("policy", agent.policy_options), ("world_model", agent.world_model_options)) if "model" in options}
+    models = {role: text for role, options in (("policy", agent.policy_options), ("world_model",
+              agent.world_model_options)) if (text := options_text(options))}
 
     def summary() -> dict[str, Any]:
         summaries = summarize(records)

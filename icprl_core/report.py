@@ -21,7 +21,7 @@ PLOT = "success_vs_attempts.png"
 
 
 def _named(s: dict[str, Any], role: str) -> str:
-    """A model's name, with the `model` option the run gave it in brackets (`openai[gpt-4o]`, `torch[all]`)."""
+    """A model's name, with the options the run gave it in brackets (`openai[gpt-4o]`, `torch[all; repel=0]`)."""
     models = s.get("models") or {}
     return s[role] + (f"[{models[role]}]" if role in models else "")
 

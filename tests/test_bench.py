@@ -176,9 +176,12 @@ def test_report_merges_runs_and_show_renders(plugin_venv: PluginVenv, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     plugin_venv.icprl("bench", "--env", "toss", "--out", str(a), check=True)
     plugin_venv.icprl("bench", "--env", "toss", "--world-model", "oracle", "--samples", "8", "--out", str(b), check=True)
-    result = plugin_venv.icprl("report", str(a), str(b), "--out", str(tmp_path / "rep"), check=True)
+    c = tmp_path / "c"  # MOCK again with an option of its own: its rows say so, not a second "mock"
+    plugin_venv.icprl("bench", "--env", "toss", "--policy-option", "invalid_share=0.5", "--out", str(c), check=True)
+    result = plugin_venv.icprl("report", str(a), str(b), str(c), "--out", str(tmp_path / "rep"), check=True)
     table = (tmp_path / "rep" / "report.md").read_text()
     assert "| mock | – |" in table and "| mock | oracle (perturbation) |" in table
+    assert "| mock[invalid_share=0.5] | – |" in table and "| mock[invalid_share=0.5] | toss |" in table
     assert (tmp_path / "rep" / "report.png").read_bytes()[:4] == b"\x89PNG"
     assert "Att. 5" in result.stdout
     png = tmp_path / "scene.png"
