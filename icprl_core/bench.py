@@ -103,13 +103,6 @@ def plan_jobs(config: BenchConfig) -> list[EpisodeJob]:
     ]
 
 
-def options_text(options: dict[str, Any]) -> str:
-    """`all; repel=0`: a model's `model` option, then the other options the run gave it, sorted, so that two runs of
-    one backend with different settings read apart in tables and plots."""
-    rest = [f"{key}={value}" for key, value in sorted(options.items()) if key != "model"]
-    return "; ".join(([str(options["model"])] if "model" in options else []) + rest)
-
-
 def prepare_out(config: BenchConfig, out: Path, resume: bool) -> list[EpisodeRecord]:
     """Create or reopen the output folder; returns the episodes already recorded there."""
     results = ResultsFile(out / EPISODES)
@@ -175,13 +168,15 @@ def run_bench(
     finished_at: dict[str, float] = {}
 
     agent = config.agent
-    models = {role: text for role, options in (("policy", agent.policy_options), ("world_model",
-              agent.world_model_options)) if (text := options_text(options))}
+    given = (("policy", agent.policy_options), ("world_model", agent.world_model_options))
+    models = {role: str(options["model"]) for role, options in given if "model" in options}
+    options = {role: {key: str(value) for key, value in sorted(found.items()) if key != "model"}
+               for role, found in given if set(found) - {"model"}}
 
     def summary() -> dict[str, Any]:
         summaries = summarize(records)
         for env, s in summaries.items():
-            s.models = models
+            s.models, s.options = models, options
             if env in finished_at:
                 s.timing["wall_s"] = finished_at[env]
         return summaries

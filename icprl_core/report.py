@@ -21,7 +21,7 @@ PLOT = "success_vs_attempts.png"
 
 
 def _named(s: dict[str, Any], role: str) -> str:
-    """A model's name, with the options the run gave it in brackets (`openai[gpt-4o]`, `torch[all; repel=0]`)."""
+    """A model's name, with the `model` option the run gave it in brackets (`openai[gpt-4o]`, `torch[all]`)."""
     models = s.get("models") or {}
     return s[role] + (f"[{models[role]}]" if role in models else "")
 
@@ -61,6 +61,26 @@ def load_summary(directory: Path) -> dict[str, Any]:
     for env, s in data.items():
         EnvSummary.model_validate(s)  # a clear error for a foreign or hand-edited file
     return data
+
+
+def distinguish(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The runs' summaries, where two or more would read as one agent with the options in which they differ added to
+    their models' names (`torch[all; repel=0]` beside `torch[all]`), so that no row of a merged report hides that its
+    runs were set apart."""
+    alike: dict[str, list[int]] = defaultdict(list)
+    for i, run in enumerate(runs):
+        alike[agent_label(next(iter(run.values())))].append(i)
+    out = [{env: dict(s) for env, s in run.items()} for run in runs]
+    for group in (g for g in alike.values() if len(g) > 1):
+        for role in ("policy", "world_model"):
+            given = [next(iter(runs[i].values())).get("options", {}).get(role, {}) for i in group]
+            differ = sorted(k for k in set().union(*given) if len({g.get(k) for g in given}) > 1)
+            for i, options in zip(group, given):
+                extra = [f"{k}={options[k]}" for k in differ if k in options]
+                for s in out[i].values() if extra else ():
+                    named = s.get("models", {}).get(role)
+                    s["models"] = {**s.get("models", {}), role: "; ".join(([named] if named else []) + extra)}
+    return out
 
 
 def _columns(runs: list[dict[str, Any]]) -> list[tuple[str, int]]:
@@ -242,7 +262,7 @@ def group_table(directories: list[Path], runs: list[dict[str, Any]], pattern: st
 def merge_report(directories: list[Path], out: Path, group_by: str | None = None) -> tuple[Path, Path]:
     """Merge several runs into one table (and, with `group_by`, one per group of tasks) and one plot; returns their
     paths."""
-    runs = [load_summary(d) for d in directories]
+    runs = distinguish([load_summary(d) for d in directories])
     text = markdown_table(runs) + (f"\n{group_table(directories, runs, group_by)}" if group_by else "")
     paper = paper_table(sorted({env for run in runs for env in run}))
     text += "\n".join(paper) + "\n" if paper else ""
