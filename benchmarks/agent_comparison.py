@@ -11,8 +11,8 @@ GPT-o3 (#11) and best ICPRL (#36) rows for the env.
                                           [--out DIR [--resume]]
 
 --torch-all names the checkpoint that torch-all and the torch policy read: a shipped one (default `all`) or a folder.
-A label may give its policy options, `torch:temperature=0.5+torch-all`, so that two settings of one policy are rows of
-the same invocation.
+A label may give its policy's and its world model's options, `torch:temperature=0.5+torch-all`,
+`mock+torch-all:repel=1`, so that two settings of one model are rows of the same invocation.
 
 At --workers 1 the agents run in this process, where the torch agents reading one checkpoint share its network and
 the logits it remembers (`world_model.shared`): the same answers, but an agent's wall time is then lower after one
@@ -54,26 +54,29 @@ def assignments(body: str, where: str) -> dict:
         raise ValueError(f"{where}: {exc.message}") from None
 
 
-def parse_label(label: str) -> tuple[str, dict, str]:
-    """`POLICY[:KEY=VALUE;...][+WORLD_MODEL]` -> (policy, its options, world model); `torch:temperature=0.5` is the
-    torch policy at another temperature, beside the default one in the same invocation."""
-    head, _, world_model = label.partition("+")
+def parse_label(label: str) -> tuple[str, dict, str, dict]:
+    """`POLICY[:KEY=VALUE;...][+WORLD_MODEL[:KEY=VALUE;...]]` -> (policy, its options, world model, its options);
+    `torch:temperature=0.5` is the torch policy at another temperature, `mock+torch-all:repel=1` the torch-all world
+    model with an option, beside the defaults in the same invocation."""
+    head, plus, tail = label.partition("+")
     policy, _, body = head.partition(":")
-    if not policy:
-        raise ValueError(f"--agents {label!r}: expected POLICY[:KEY=VALUE;...][+WORLD_MODEL]")
-    return policy, assignments(body, f"--agents {label!r}"), world_model
+    world_model, _, wm_body = tail.partition(":")
+    if not policy or (plus and not world_model):
+        raise ValueError(f"--agents {label!r}: expected POLICY[:KEY=VALUE;...][+WORLD_MODEL[:KEY=VALUE;...]]")
+    return (policy, assignments(body, f"--agents {label!r}"), world_model,
+            assignments(wm_body, f"--agents {label!r}"))
 
 
 def agent(label: str, args: argparse.Namespace) -> AgentConfig:
-    """The AgentConfig of `POLICY[:KEY=VALUE;...][+WORLD_MODEL]`; MOCK answers unparseable text at --invalid-share,
-    the torch policy reads --torch-all; a label's own options come last."""
-    policy, extra, world_model = parse_label(label)
+    """The AgentConfig of `POLICY[:KEY=VALUE;...][+WORLD_MODEL[:KEY=VALUE;...]]`; MOCK answers unparseable text at
+    --invalid-share, the torch policy and torch-all read --torch-all; a label's own options come last."""
+    policy, extra, world_model, wm_extra = parse_label(label)
     defaults = {"mock": {"invalid_share": args.invalid_share}, "torch": {"model": args.torch_all}}.get(policy, {})
     options = {**defaults, **extra}
     if not world_model:
         return AgentConfig(policy=policy, policy_options=options)
     name = WORLD_MODELS.get(world_model, world_model)
-    wm_options = {"model": args.torch_all} if world_model == "torch-all" else {}
+    wm_options = {**({"model": args.torch_all} if world_model == "torch-all" else {}), **wm_extra}
     return AgentConfig(policy=policy, policy_options=options, world_model=name, world_model_options=wm_options,
                        strategy=args.strategy, search=SearchConfig(samples=args.samples, budget=args.budget))
 

@@ -186,7 +186,7 @@ def main() -> None:
     print(f"agents on the {len(held)} held-out train tasks, {args.runs} runs (S.R.@1 / S.R. at the last attempt, "
           "± the runs' standard deviation)")
     for label in labels:
-        policy, _, world_model = parse_label(label)
+        policy, _, world_model, _ = parse_label(label)
         reads_model = policy == "torch" or world_model == "torch-all"  # else the same agent for every recipe
         per_recipe: dict[str, list[tuple[float, float]]] = {}
         for name, s, tag, model in models if reads_model else models[:1]:

@@ -42,3 +42,24 @@ def test_ratios_read_mock_s_row_wherever_it_is_and_only_when_it_ran(tmp_path):
     assert "gap" not in lines["mock"] and "gap" not in lines["mock+oracle"]
     alone = compare(tmp_path / "without", "torch")
     assert len(alone) == 1 and "MOCK" not in alone[0] and f"S.R.@10 {100 * t10:6.2f}%" in alone[0]
+
+
+def test_a_label_gives_its_world_model_s_options_too():
+    import argparse
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("agent_comparison", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(SCRIPT.parent))
+    try:
+        spec.loader.exec_module(script)
+    finally:
+        sys.path.remove(str(SCRIPT.parent))
+    args = argparse.Namespace(invalid_share=0.1, torch_all="all", strategy=None, samples=32, budget=32)
+    config = script.agent("mock+torch-all:repel=1", args)
+    assert (config.policy, config.policy_options) == ("mock", {"invalid_share": 0.1})
+    assert (config.world_model, config.world_model_options) == ("torch", {"model": "all", "repel": 1})
+    assert script.agent("torch:repel=0+torch-all", args).world_model_options == {"model": "all"}
+    for bad in ("mock+", "mock+torch-all:repel", "+oracle"):
+        with pytest.raises(ValueError, match="--agents"):
+            script.agent(bad, args)

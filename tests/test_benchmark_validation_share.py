@@ -146,7 +146,7 @@ def test_a_wrong_variant_is_one_line_before_any_training(root, tmp_path, variant
 
 @pytest.mark.parametrize("label, message", [
     ("torch:temperature", "expected KEY=VALUE, got 'temperature'"),
-    (":temperature=0", "expected POLICY[:KEY=VALUE;...][+WORLD_MODEL]"),
+    (":temperature=0", "expected POLICY[:KEY=VALUE;...][+WORLD_MODEL[:KEY=VALUE;...]]"),
 ])
 def test_a_wrong_agent_label_is_one_line_before_any_training(root, tmp_path, label, message):
     done = run(root, "--agents", f"mock,{label}", "--out", str(tmp_path / "out"))

@@ -25,7 +25,8 @@ import numpy as np
 import torch
 
 from icprl_core.models import DecisionRequest
-from icprl_core.protocols import ActionCodec, EnumerableCodec, InvalidAction
+from icprl_core.protocols import ActionCodec, EnumerableCodec
+from icprl_models_torch.history import failed_attempts, nearness
 from icprl_models_torch.model import row_expected_p
 from icprl_models_torch.world_model import REMEMBERED, count, shared
 
@@ -75,31 +76,6 @@ class TorchPolicy:
         """s = logit p̂ of each (decision, action text) pair."""
         p = row_expected_p(self.ranker.logits(pairs)).clamp(1e-6, 1 - 1e-6)
         return torch.log(p / (1 - p)).cpu().numpy().astype(np.float64)
-
-
-def failed_attempts(request: DecisionRequest) -> list:
-    """The actions of earlier failed attempts where every attempt starts from the task's initial state and is one
-    action (elsewhere an earlier attempt's action says nothing of this state)."""
-    protocol = request.protocol
-    if not protocol.resets_between_attempts or protocol.max_steps_per_attempt > 1:
-        return []
-    out = []
-    for entry in request.history:
-        try:
-            out.append(request.codec.parse(entry.action_text))
-        except InvalidAction:
-            continue
-    return out
-
-
-def nearness(request: DecisionRequest, pool: list[str]) -> np.ndarray:
-    """Σ_f exp(−(d(a, f) / ε)² / 2) of each candidate a over the decision's failed attempts f: 1 at a failed action,
-    0.61 one ε away, 0.14 two."""
-    codec, failed = request.codec, failed_attempts(request)
-    if not failed:
-        return np.zeros(len(pool))
-    d = np.array([[codec.distance(codec.parse(text), f) for f in failed] for text in pool]) / codec.epsilon
-    return np.exp(-0.5 * d**2).sum(axis=1)
 
 
 def draw(pool: list[str], scores: np.ndarray, n: int, temperature: float, rng: np.random.Generator) -> list[str]:
