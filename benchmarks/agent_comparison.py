@@ -12,7 +12,7 @@ GPT-o3 (#11) and best ICPRL (#36) rows for the env.
 
 --torch-all names the checkpoint that torch-all and the torch policy read: a shipped one (default `all`) or a folder.
 A label may give its policy's and its world model's options, `torch:temperature=0.5+torch-all`,
-`mock+torch-all:repel=1`, so that two settings of one model are rows of the same invocation.
+`mock+torch-all:model=all-ensemble`, so that two settings of one model are rows of the same invocation.
 
 At --workers 1 the agents run in this process, where the torch agents reading one checkpoint share its network and
 the logits it remembers (`world_model.shared`): the same answers, but an agent's wall time is then lower after one
@@ -56,8 +56,8 @@ def assignments(body: str, where: str) -> dict:
 
 def parse_label(label: str) -> tuple[str, dict, str, dict]:
     """`POLICY[:KEY=VALUE;...][+WORLD_MODEL[:KEY=VALUE;...]]` -> (policy, its options, world model, its options);
-    `torch:temperature=0.5` is the torch policy at another temperature, `mock+torch-all:repel=1` the torch-all world
-    model with an option, beside the defaults in the same invocation."""
+    `torch:temperature=0.5` is the torch policy at another temperature, `mock+torch-all:model=all-ensemble` MOCK
+    judged by another checkpoint, beside the defaults in the same invocation."""
     head, plus, tail = label.partition("+")
     policy, _, body = head.partition(":")
     world_model, _, wm_body = tail.partition(":")

@@ -56,10 +56,10 @@ def test_a_label_gives_its_world_model_s_options_too():
     finally:
         sys.path.remove(str(SCRIPT.parent))
     args = argparse.Namespace(invalid_share=0.1, torch_all="all", strategy=None, samples=32, budget=32)
-    config = script.agent("mock+torch-all:repel=1", args)
+    config = script.agent("mock+torch-all:model=all-ensemble", args)
     assert (config.policy, config.policy_options) == ("mock", {"invalid_share": 0.1})
-    assert (config.world_model, config.world_model_options) == ("torch", {"model": "all", "repel": 1})
+    assert (config.world_model, config.world_model_options) == ("torch", {"model": "all-ensemble"})
     assert script.agent("torch:repel=0+torch-all", args).world_model_options == {"model": "all"}
-    for bad in ("mock+", "mock+torch-all:repel", "+oracle"):
+    for bad in ("mock+", "mock+torch-all:model", "+oracle"):
         with pytest.raises(ValueError, match="--agents"):
             script.agent(bad, args)

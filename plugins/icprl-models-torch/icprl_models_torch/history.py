@@ -1,6 +1,6 @@
 """What a decision's history says of its candidates, where every attempt restarts from the task's start (PHYRE,
-I-PHYRE): the actions that failed, and how near each candidate is to them. The torch policy and the torch world model
-read it (`repel`): an action beside one that failed likely fails too."""
+I-PHYRE): the actions that failed, and how near each candidate is to them. The torch policy reads it (`repel`): an
+action beside one that failed likely fails too."""
 
 from __future__ import annotations
 

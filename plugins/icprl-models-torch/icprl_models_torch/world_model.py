@@ -14,7 +14,6 @@ import torch
 from icprl_core.models import DecisionRequest, Prediction, WorldModelQuery
 from icprl_core.validation import integer
 from icprl_models_torch import checkpoint
-from icprl_models_torch.history import nearness
 from icprl_models_torch.model import (BINS, Ensemble, Routed, WorldModelNet, by_network, encode_images, encode_text,
                                       members, mixture, sample_p)
 
@@ -49,17 +48,13 @@ class TorchWorldModel:
     remembers the logits of up to `remember` (observation, action) pairs (0: none). It runs on `threads` torch
     threads, 1 unless given, not the share of the cores an executor gives a worker: the answers' low bits depend on
     the thread count (bin_logits), and a run's records must not depend on the number of workers (`threads=0` leaves
-    torch's own count, that share, and with it that dependence). With `repel` > 0 (0 by default) the p_succ of an
-    action after failed attempts from the same start is sigmoid(logit p − repel · nearness), the torch policy's
-    `repel` applied to the judge: a failure beside an action is evidence against it."""
+    torch's own count, that share, and with it that dependence)."""
 
     uses_images = True
 
     def __init__(self, model: str | None = None, device: str = "cpu", threads: int = 1,
-                 remember: int = REMEMBERED, repel: float = 0.0) -> None:
-        self.remember, self.threads, self.repel = count("remember", remember), count("threads", threads), float(repel)
-        if not self.repel >= 0:
-            raise ValueError(f"repel must be non-negative, got {self.repel}")
+                 remember: int = REMEMBERED) -> None:
+        self.remember, self.threads = count("remember", remember), count("threads", threads)
         self.path = checkpoint.resolve(model or None)
         self.net, self.meta = checkpoint.load(self.path)
         self.device = torch.device(device)
@@ -99,12 +94,7 @@ class TorchWorldModel:
         temperatures = torch.tensor([q.temperature for q in queries], dtype=torch.float32, device=self.device)
         uniforms = torch.tensor([np.random.default_rng(q.seed).random() for q in queries], dtype=torch.float32,
                                 device=self.device)
-        p = sample_p(logits, temperatures, uniforms).clamp(0.0, 1.0).cpu().numpy().astype(np.float64)
-        if self.repel:
-            near = np.array([nearness(q.request, [q.action_text])[0] for q in queries])
-            odds = np.clip(p, 1e-6, 1 - 1e-6)
-            p = np.where(near > 0, 1 / (1 + (1 - odds) / odds * np.exp(self.repel * near)), p)
-        p = p.tolist()
+        p = sample_p(logits, temperatures, uniforms).clamp(0.0, 1.0).cpu().tolist()
         return [Prediction(p_succ=v, text=f"predicted success probability {v:.2f}") for v in p]
 
 
@@ -112,18 +102,17 @@ _LOADED: weakref.WeakValueDictionary[tuple, TorchWorldModel] = weakref.WeakValue
 
 
 def shared(model: str | None = None, device: str = "cpu", threads: int = 1,
-           remember: int = REMEMBERED, repel: float = 0.0) -> TorchWorldModel:
+           remember: int = REMEMBERED) -> TorchWorldModel:
     """The world model `torch` as the registry builds it: one TorchWorldModel per process for each checkpoint (its
     files as they are on disk) and options, while something holds it. The policy `torch` ranks through the same one,
     so with one checkpoint for both (the project's own agent) the network is loaded once and the search's questions
     about the policy's candidates cost no pass; the answers are the same bits either way (`bin_logits`)."""
     path = checkpoint.resolve(model or None)
     key = (str(path.resolve()), checkpoint.fingerprint(path), str(device), count("threads", threads),
-           count("remember", remember), float(repel))
+           count("remember", remember))
     world_model = _LOADED.get(key)
     if world_model is None:
-        world_model = _LOADED[key] = TorchWorldModel(model, device=device, threads=threads, remember=remember,
-                                                     repel=repel)
+        world_model = _LOADED[key] = TorchWorldModel(model, device=device, threads=threads, remember=remember)
     return world_model
 
 

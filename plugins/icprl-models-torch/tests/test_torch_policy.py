@@ -103,24 +103,6 @@ def test_repel_moves_the_answers_away_from_a_failed_attempt(phyre_request):
         TorchPolicy(repel=-1)
 
 
-def test_the_world_model_s_repel_lowers_the_odds_of_actions_near_a_failed_attempt(phyre_request):
-    """p' = sigmoid(logit p − repel · nearness) after a failed attempt; without history, or at repel 0, p itself."""
-    codec = phyre_request.codec
-    texts = [codec.format(a) for a in codec.actions()[::37]]
-    again = decision("phyre", history=[HistoryEntry(attempt=1, action_text=texts[3], valid=True)])
-    plain, repelled = TorchWorldModel(model="all"), TorchWorldModel(model="all", repel=2.0)
-    ask = lambda wm, request: [x.p_succ for x in wm.predict([WorldModelQuery(request=request, action_text=t)
-                                                              for t in texts])]
-    p, moved = np.array(ask(plain, again)), np.array(ask(repelled, again))
-    odds = np.clip(p, 1e-6, 1 - 1e-6) / (1 - np.clip(p, 1e-6, 1 - 1e-6)) * np.exp(-2.0 * nearness(again, texts))
-    assert moved == pytest.approx(odds / (1 + odds), abs=1e-9) and moved[3] < p[3]
-    assert ask(repelled, phyre_request) == ask(plain, phyre_request)  # no history: nothing to move from
-    assert registry().build("world_models", "torch", model="all", repel=2.0) is not \
-        registry().build("world_models", "torch", model="all")
-    with pytest.raises(ValueError, match="repel must be non-negative, got -1.0"):
-        TorchWorldModel(model="all", repel=-1)
-
-
 def test_the_own_agent_s_world_model_asks_no_pass_the_policy_paid_for(phyre_request, monkeypatch):
     """The policy `torch` and the world model `torch` of one checkpoint share its network and remembered logits: the
     search's questions about the policy's candidates are answered from memory, as a world model of its own answers."""
