@@ -16,7 +16,7 @@ from icprl_core.metrics import last_attempt
 from icprl_core.models import AgentConfig, SearchConfig, Usage, total_usage
 from icprl_core.plugins import KINDS, RegistryError, registry
 from icprl_core.protocols import ExecutorError
-from icprl_core.validation import first_error
+from icprl_core.validation import first_error, untrusted_json
 
 DEFAULT_TASKS = 10  # the no-option default: a short, honest pass over every installed env
 
@@ -39,8 +39,8 @@ def parse_assignments(values: tuple[str, ...], what: str) -> dict[str, Any]:
         if not sep or not key:
             raise click.BadParameter(f"expected KEY=VALUE, got {item!r}", param_hint=what)
         try:
-            options[key] = json.loads(raw)
-        except json.JSONDecodeError:
+            options[key] = untrusted_json(raw)
+        except ValueError:  # not JSON, too deep, or an integer past Python's digit limit: the text itself
             options[key] = raw
     return options
 

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
+from icprl_core.validation import TooDeep, untrusted_json
+
 MAX_TASK_FILE_BYTES = 256 * 1024 * 1024
 
 Play = tuple[str, ...]
@@ -141,10 +143,10 @@ def read_json_file(path: str | Path, what: str = "task file") -> Any:
     except (OSError, EOFError) as exc:
         raise TaskFileError(f"{what} {path}: cannot be read ({exc})") from None
     try:
-        return json.loads(raw, parse_constant=_no_constant)
+        return untrusted_json(raw, parse_constant=_no_constant)
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise TaskFileError(f"{what} {path}: not valid JSON ({exc})") from None
-    except RecursionError:
+    except TooDeep:
         raise TaskFileError(f"{what} {path}: JSON nested too deeply to be a task file") from None
     except ValueError as exc:
         raise TaskFileError(f"{what} {path}: {exc}") from None

@@ -88,6 +88,8 @@ def hostile_answers(marker: Path) -> list[tuple[str, str]]:
         ("huge float", "1e999999"),
         ("NaN in JSON", '{"x": NaN, "y": NaN, "time": NaN, "index": NaN}'),
         ("deep nesting", "[" * 200_000 + "]" * 200_000),
+        ("deep nesting in an object", '{"x": ' + "[" * 200_000 + "]" * 200_000 + "}"),
+        ("huge integer in an object", '{"x": ' + "9" * 5000 + ', "y": 0.5, "r": 0.5, "angle": 1, "power": 1}'),
         ("deep object nesting", '{"a":' * 100_000 + "1" + "}" * 100_000),
         ("megabytes of text", "cut " * 1_000_000),
         ("control bytes", "\x00\x1b[2J\x07\r\x08" * 1000),

@@ -21,6 +21,7 @@ from pydantic import Field
 
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
+from icprl_core.validation import untrusted_json
 
 MOTOR_CHOICES = 3  # 0 off, 1 forward (+1), 2 reverse (−1)
 THRUSTER_CHOICES = 2  # 0 off, 1 on
@@ -121,13 +122,13 @@ class KinetixCodec:
     def _json(self, text: str) -> Any:
         text = text.strip()
         try:
-            return json.loads(text)
-        except (ValueError, RecursionError):  # ValueError: JSONDecodeError, or an integer past Python's digit limit
+            return untrusted_json(text)
+        except ValueError:  # JSONDecodeError, too deep, or an integer past Python's digit limit
             pass
         spans = _JSON_SPAN.findall(text)
         for span in reversed(spans):  # the answer is usually the last JSON value in a reasoned reply
             try:
-                return json.loads(span)
+                return untrusted_json(span)
             except ValueError:
                 continue
         raise InvalidAction(f"no JSON list found; {self.instructions}")

@@ -24,6 +24,7 @@ import torch
 
 from icprl_core.models import Prediction, Usage, WorldModelQuery
 from icprl_core.prompting import wm_prompt
+from icprl_core.validation import untrusted_json
 from icprl_models_hf.chat import BadOption, ChatModel, Encoded
 
 NEUTRAL_P_SUCC = 0.5
@@ -61,9 +62,11 @@ def parse_reply(reply: str) -> ParsedReply:
             raise UnusableReply("no JSON object in the reply")
         text = reply[start:end + 1]
     try:
-        obj = json.loads(text)
+        obj = untrusted_json(text)
     except json.JSONDecodeError as exc:
         raise UnusableReply(f"the JSON object does not parse: {exc.msg}") from None
+    except ValueError as exc:  # too deep, or an integer past Python's digit limit
+        raise UnusableReply(f"the JSON object does not parse: {str(exc).splitlines()[0][:120]}") from None
     if not isinstance(obj, dict):
         raise UnusableReply("the JSON is not an object")
     prediction, p = obj.get("prediction"), obj.get("p_succ")

@@ -46,6 +46,8 @@ def test_parse_reply_reads_the_fenced_json_and_where_the_label_is():
         ('{"prediction": "x", "p_succ": "high"}', "p_succ"),
         ('{"prediction": "x", "p_succ": true}', "p_succ"),
         ("[1, 2]", "no JSON object"),
+        ('{"prediction": "x", "p_succ": ' + "[" * 100_000 + "]" * 100_000 + "}", "nested too deeply"),
+        ('{"prediction": "x", "p_succ": ' + "9" * 5000 + "}", "digits"),
     ],
 )
 def test_unusable_replies_say_why(reply, reason):

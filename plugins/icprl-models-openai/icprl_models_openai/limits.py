@@ -16,9 +16,7 @@ from dataclasses import dataclass
 from http import HTTPStatus
 from typing import Any
 
-import numpy as np
-
-_OPENERS, _CLOSERS = (ord("["), ord("{")), (ord("]"), ord("}"))
+from icprl_core.validation import bracket_depth
 
 
 @dataclass(frozen=True)
@@ -62,9 +60,7 @@ def check_raw_json(raw: bytes, limits: Limits) -> None:
     containers = raw.count(b"[") + raw.count(b"{")
     if containers <= limits.max_json_depth:
         return  # cannot be deeper than it has containers
-    data = np.frombuffer(raw, dtype=np.uint8)
-    brackets = data[np.isin(data, _OPENERS + _CLOSERS)]
-    depth = int(np.cumsum(np.where(np.isin(brackets, _OPENERS), 1, -1), dtype=np.int64).max(initial=0))
+    depth = bracket_depth(raw)
     if depth > limits.max_json_depth:
         raise LimitExceeded(f"JSON nested {depth} deep is over the nesting depth limit of {limits.max_json_depth}")
     if containers > limits.max_json_containers:

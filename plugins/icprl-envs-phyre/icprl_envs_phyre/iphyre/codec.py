@@ -17,6 +17,7 @@ import numpy as np
 
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
+from icprl_core.validation import TooDeep, untrusted_json
 from icprl_envs_phyre.iphyre.game import Click
 from icprl_envs_phyre.iphyre.physics import MAX_TIME
 from icprl_envs_phyre.iphyre.prompts import fill
@@ -98,10 +99,10 @@ class IPhyreCodec:
             candidates.append(body[start : end + 1])
         for text in candidates:
             try:
-                return json.loads(text, parse_constant=_reject_constant)
+                return untrusted_json(text, parse_constant=_reject_constant)
             except InvalidAction:
                 raise
-            except RecursionError:
+            except TooDeep:
                 raise InvalidAction("the plan is nested too deeply to be a list of events") from None
             except ValueError as exc:
                 if not isinstance(exc, json.JSONDecodeError):

@@ -19,6 +19,7 @@ from pydantic import Field, ValidationError
 
 from icprl_core.models import Action, HistoryEntry
 from icprl_core.protocols import InvalidAction
+from icprl_core.validation import untrusted_json
 
 GRID = 8
 CELLS = GRID * GRID
@@ -150,8 +151,8 @@ def _integer(name: str, token: str) -> int:
 def _from_json(snippet: str) -> PhyreAction | None:
     """The action of a JSON object {"x", "y", "r"} or {"cell", "radius"}; None when it is not one of those."""
     try:
-        data = json.loads(snippet)
-    except json.JSONDecodeError:
+        data = untrusted_json(snippet)
+    except ValueError:  # not JSON, too deep, or an integer past Python's digit limit
         return None
     if not isinstance(data, dict):
         return None
