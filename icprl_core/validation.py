@@ -64,7 +64,7 @@ def untrusted_json(data: str | bytes, **options: Any) -> Any:
     (TooDeep): the C decoder would recurse to the interpreter's limit, and whatever runs meanwhile, a finalizer the
     garbage collector calls say, would fail too. Its other failures are json.loads's: ValueError (JSONDecodeError, an
     integer past Python's digit limit)."""
-    opened = data.count("[" if isinstance(data, str) else b"[") + data.count("{" if isinstance(data, str) else b"{")
+    opened = sum(map(data.count, ("[", "{") if isinstance(data, str) else (b"[", b"{")))
     if opened > MAX_JSON_DEPTH and (depth := bracket_depth(data)) > MAX_JSON_DEPTH:
         raise TooDeep(f"JSON nested too deeply ({depth} brackets deep; at most {MAX_JSON_DEPTH})")
     return json.loads(data, **options)

@@ -4,10 +4,12 @@ action beside one that failed likely fails too."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
-from icprl_core.models import DecisionRequest
-from icprl_core.protocols import InvalidAction
+from icprl_core.models import Action, DecisionRequest
+from icprl_core.protocols import ActionCodec, InvalidAction
 
 
 def failed_attempts(request: DecisionRequest) -> list:
@@ -25,11 +27,14 @@ def failed_attempts(request: DecisionRequest) -> list:
     return out
 
 
-def nearness(request: DecisionRequest, pool: list[str]) -> np.ndarray:
-    """Σ_f exp(−(d(a, f) / ε)² / 2) of each candidate a over the decision's failed attempts f: 1 at a failed action,
-    0.61 one ε away, 0.14 two."""
-    codec, failed = request.codec, failed_attempts(request)
-    if not failed:
-        return np.zeros(len(pool))
-    d = np.array([[codec.distance(codec.parse(text), f) for f in failed] for text in pool]) / codec.epsilon
+def distances(codec: ActionCodec, actions: Sequence[Action], failed: Sequence[Action]) -> np.ndarray:
+    """d(a, f) of each action a (rows) to each failed attempt f (columns), the codec's distance."""
+    return np.array([[codec.distance(a, f) for f in failed] for a in actions], dtype=np.float64).reshape(
+        len(actions), len(failed))
+
+
+def nearness(distance: np.ndarray, epsilon: float) -> np.ndarray:
+    """Σ_f exp(−(d(a, f) / ε)² / 2) of each row of `distance`: 1 at a failed action, 0.61 one ε away, 0.14 two, 0
+    where nothing failed."""
+    d = distance / epsilon
     return np.exp(-0.5 * d**2).sum(axis=1)

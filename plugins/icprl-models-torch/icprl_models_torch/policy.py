@@ -26,7 +26,7 @@ import torch
 
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, EnumerableCodec
-from icprl_models_torch.history import failed_attempts, nearness
+from icprl_models_torch.history import distances, failed_attempts, nearness
 from icprl_models_torch.model import row_expected_p
 from icprl_models_torch.world_model import REMEMBERED, count, shared
 
@@ -48,28 +48,34 @@ class TorchPolicy:
 
     def propose(self, requests: Sequence[DecisionRequest], n: int) -> list[list[str]]:
         rngs = [np.random.default_rng(request.seed) for request in requests]
-        pools = [self.pool(request, rng) for request, rng in zip(requests, rngs)]
-        pairs = [(request, text) for request, pool in zip(requests, pools) for text in pool]
+        pools = [self.pool_with_nearness(request, rng) for request, rng in zip(requests, rngs)]
+        pairs = [(request, text) for request, (pool, _) in zip(requests, pools) for text in pool]
         scores = self.scores(pairs) if pairs else np.zeros(0)
         answers, at = [], 0
-        for request, pool, rng in zip(requests, pools, rngs):
+        for (pool, near), rng in zip(pools, rngs):
             own = scores[at : at + len(pool)]
             if self.repel:
-                own = own - self.repel * nearness(request, pool)
+                own = own - self.repel * near
             answers.append(draw(pool, own, n, self.temperature, rng))
             at += len(pool)
         return answers
 
     def pool(self, request: DecisionRequest, rng: np.random.Generator) -> list[str]:
         """The decision's candidate texts, distinct, minus those near an earlier failed attempt from the same start."""
+        return self.pool_with_nearness(request, rng)[0]
+
+    def pool_with_nearness(self, request: DecisionRequest, rng: np.random.Generator) -> tuple[list[str], np.ndarray]:
+        """`pool`'s texts and each one's `nearness` to the failed attempts, from one distance per pair."""
         codec: ActionCodec = request.codec
         space = codec.actions() if isinstance(codec, EnumerableCodec) else None
         if space is None or len(space) > self.candidates:
             space = [codec.sample(rng) for _ in range(self.candidates)]
         actions = list({codec.format(a): a for a in space}.items())
-        failed = failed_attempts(request)
-        kept = [text for text, a in actions if not any(codec.distance(a, f) < codec.epsilon for f in failed)]
-        return kept or [text for text, _ in actions]  # all tried: the history cannot narrow the choice further
+        distance = distances(codec, [a for _, a in actions], failed_attempts(request))
+        kept = ~(distance < codec.epsilon).any(axis=1)
+        if not kept.any():
+            kept[:] = True  # all tried: the history cannot narrow the choice further
+        return [text for (text, _), keep in zip(actions, kept) if keep], nearness(distance[kept], codec.epsilon)
 
     @torch.no_grad()
     def scores(self, pairs: list[tuple[DecisionRequest, str]]) -> np.ndarray:

@@ -11,7 +11,7 @@ import pytest
 from icprl_core.env import start
 from icprl_core.models import DecisionRequest, HistoryEntry, WorldModelQuery
 from icprl_core.plugins import registry
-from icprl_models_torch.history import nearness
+from icprl_models_torch.history import distances, failed_attempts, nearness
 from icprl_models_torch.policy import TorchPolicy
 from icprl_models_torch import world_model
 from icprl_models_torch.world_model import TorchWorldModel
@@ -89,15 +89,17 @@ def test_repel_moves_the_answers_away_from_a_failed_attempt(phyre_request):
     codec, failed = again.codec, again.codec.parse(best)
     beside = codec.format(failed.model_copy(update={"cell": failed.cell + (1 if failed.cell % 8 else -1)}))
     far = codec.format(failed.model_copy(update={"cell": 65 - failed.cell, "radius": 9 - failed.radius}))
-    assert nearness(again, [best, beside]) == pytest.approx([1.0, np.exp(-0.5)])
-    assert nearness(again, [far])[0] < 0.05 or codec.distance(codec.parse(far), failed) < 2 * codec.epsilon
-    assert nearness(phyre_request, [best, beside]).tolist() == [0.0, 0.0]  # no history, nothing to move from
+    near = lambda request, texts: nearness(distances(codec, [codec.parse(t) for t in texts], failed_attempts(request)),
+                                           codec.epsilon)
+    assert near(again, [best, beside]) == pytest.approx([1.0, np.exp(-0.5)])
+    assert near(again, [far])[0] < 0.05 or codec.distance(codec.parse(far), failed) < 2 * codec.epsilon
+    assert near(phyre_request, [best, beside]).tolist() == [0.0, 0.0]  # no history, nothing to move from
     plain, repelled = TorchPolicy(temperature=0, repel=0), TorchPolicy(temperature=0, repel=100.0)
     pool = plain.pool(again, np.random.default_rng(again.seed))
     scores = plain.scores([(again, t) for t in pool])
     assert plain.propose([again], 1)[0][0] == pool[int(np.argmax(scores))]
     moved = repelled.propose([again], 1)[0][0]
-    assert moved == pool[int(np.argmax(scores - 100.0 * nearness(again, pool)))]
+    assert moved == pool[int(np.argmax(scores - 100.0 * near(again, pool)))]
     assert codec.distance(codec.parse(moved), failed) > 2 * codec.epsilon
     with pytest.raises(ValueError, match="repel must be non-negative, got -1.0"):
         TorchPolicy(repel=-1)
