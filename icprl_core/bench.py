@@ -17,11 +17,10 @@ from icprl_core.metrics import summarize
 from icprl_core.models import AgentConfig, EpisodeJob, EpisodeRecord
 from icprl_core.plugins import RegistryError, registry
 from icprl_core.report import write_summary
-from icprl_core.results import EPISODES, ResultsFile, atomic_write, episode_key
+from icprl_core.results import CONFIG, EPISODES, ResultsFile, atomic_write, episode_key
 from icprl_core.runner import run_batch
 from icprl_core.seeds import episode_seed
 
-CONFIG = "config.json"
 SUMMARY_EVERY_S = 5.0
 
 
@@ -168,15 +167,13 @@ def run_bench(
     finished_at: dict[str, float] = {}
 
     agent = config.agent
-    given = (("policy", agent.policy_options), ("world_model", agent.world_model_options))
-    models = {role: str(options["model"]) for role, options in given if "model" in options}
-    options = {role: {key: str(value) for key, value in sorted(found.items()) if key != "model"}
-               for role, found in given if set(found) - {"model"}}
+    models = {role: str(options["model"]) for role, options in
+              (("policy", agent.policy_options), ("world_model", agent.world_model_options)) if "model" in options}
 
     def summary() -> dict[str, Any]:
         summaries = summarize(records)
         for env, s in summaries.items():
-            s.models, s.options = models, options
+            s.models = models
             if env in finished_at:
                 s.timing["wall_s"] = finished_at[env]
         return summaries

@@ -39,9 +39,6 @@ class EnvSummary(BaseModel):
     models: dict[str, str] = {}
     """From `icprl bench`: the `model` option of the policy and of the world model where one was given (`gpt-4o`, the
     torch world model's `all`), so that two agents of one backend read apart in tables and plots."""
-    options: dict[str, dict[str, str]] = {}
-    """From `icprl bench`: the other options the policy and the world model were given (`{"policy": {"repel": "0"}}`),
-    which a merged report names where two runs would otherwise read alike (`report.distinguish`)."""
 
 
 def success_rate_at(records: Sequence[Any], max_attempts: int) -> list[float]:

@@ -13,7 +13,7 @@ from typing import Any
 from icprl_core.metrics import EnvSummary, last_attempt, summarize_env
 from icprl_core.models import Usage
 from icprl_core.paper import COLUMNS, METRIC, PAPER_MOCK, TABLE3
-from icprl_core.results import EPISODES, ResultsFile, atomic_write
+from icprl_core.results import CONFIG, EPISODES, ResultsFile, atomic_write
 
 SUMMARY_JSON = "summary.json"
 SUMMARY_MD = "summary.md"
@@ -63,20 +63,31 @@ def load_summary(directory: Path) -> dict[str, Any]:
     return data
 
 
-def distinguish(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The runs' summaries, where two or more would read as one agent with the options in which they differ added to
-    their models' names (`torch[all; repel=0]` beside `torch[all]`), so that no row of a merged report hides that its
-    runs were set apart."""
+def given_options(directory: Path) -> dict[str, dict[str, str]]:
+    """The options other than `model` that a run gave its policy and its world model, from its config.json (none
+    where it has none, or none that reads)."""
+    try:
+        agent = json.loads((Path(directory) / CONFIG).read_text())["agent"]
+        return {role: {key: str(value) for key, value in sorted(agent[f"{role}_options"].items()) if key != "model"}
+                for role in ("policy", "world_model")}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}
+
+
+def distinguish(runs: list[dict[str, Any]], options: list[dict[str, dict[str, str]]]) -> list[dict[str, Any]]:
+    """The runs' summaries, where two or more would read as one agent with the options (`given_options`, one per
+    run) in which they differ added to their models' names (`torch[all; repel=0]` beside `torch[all]`), so that no
+    row of a merged report hides that its runs were set apart."""
     alike: dict[str, list[int]] = defaultdict(list)
     for i, run in enumerate(runs):
         alike[agent_label(next(iter(run.values())))].append(i)
     out = [{env: dict(s) for env, s in run.items()} for run in runs]
     for group in (g for g in alike.values() if len(g) > 1):
         for role in ("policy", "world_model"):
-            given = [next(iter(runs[i].values())).get("options", {}).get(role, {}) for i in group]
+            given = [options[i].get(role, {}) for i in group]
             differ = sorted(k for k in set().union(*given) if len({g.get(k) for g in given}) > 1)
-            for i, options in zip(group, given):
-                extra = [f"{k}={options[k]}" for k in differ if k in options]
+            for i, chosen in zip(group, given):
+                extra = [f"{k}={chosen[k]}" for k in differ if k in chosen]
                 for s in out[i].values() if extra else ():
                     named = s.get("models", {}).get(role)
                     s["models"] = {**s.get("models", {}), role: "; ".join(([named] if named else []) + extra)}
@@ -262,7 +273,7 @@ def group_table(directories: list[Path], runs: list[dict[str, Any]], pattern: st
 def merge_report(directories: list[Path], out: Path, group_by: str | None = None) -> tuple[Path, Path]:
     """Merge several runs into one table (and, with `group_by`, one per group of tasks) and one plot; returns their
     paths."""
-    runs = distinguish([load_summary(d) for d in directories])
+    runs = distinguish([load_summary(d) for d in directories], [given_options(d) for d in directories])
     text = markdown_table(runs) + (f"\n{group_table(directories, runs, group_by)}" if group_by else "")
     paper = paper_table(sorted({env for run in runs for env in run}))
     text += "\n".join(paper) + "\n" if paper else ""

@@ -17,6 +17,7 @@ from icprl_core.models import EpisodeRecord
 from icprl_core.validation import first_error
 
 EPISODES = "episodes.jsonl"
+CONFIG = "config.json"  # the run's BenchConfig, beside its episodes
 
 
 class CorruptResults(ValueError):
