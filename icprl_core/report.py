@@ -88,7 +88,9 @@ def distinguish(runs: list[dict[str, Any]], options: list[dict[str, dict[str, st
             differ = sorted(k for k in set().union(*given) if len({g.get(k) for g in given}) > 1)
             for i, chosen in zip(group, given):
                 extra = [f"{k}={chosen[k]}" for k in differ if k in chosen]
-                for s in out[i].values() if extra else ():
+                if not extra:
+                    continue
+                for s in out[i].values():
                     named = s.get("models", {}).get(role)
                     s["models"] = {**s.get("models", {}), role: "; ".join(([named] if named else []) + extra)}
     return out
