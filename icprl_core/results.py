@@ -56,10 +56,10 @@ class ResultsFile:
         return records
 
     def append(self, records: list[EpisodeRecord]) -> None:
+        text = "".join(record.model_dump_json() + "\n" for record in records)  # the batch goes in one write
         self.path.parent.mkdir(parents=True, exist_ok=True)
         with open(self.path, "a", encoding="utf-8") as handle:
-            for record in records:
-                handle.write(record.model_dump_json() + "\n")
+            handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
 

@@ -108,7 +108,7 @@ def test_ctrl_c_with_workers_stops_at_once_and_resume_finishes(plugin_venv: Plug
     args = ["bench", "--env", "toss", "--env-option", "tasks=40", "--env-option", "delay=0.3", "--runs", "2",
             "--workers", "2", "--batch-size", "8", "--out", str(out)]
     proc = start_bench(plugin_venv, args, stderr=subprocess.PIPE, start_new_session=True)
-    wait_until((out / "episodes.jsonl").exists, 60)
+    wait_until(lambda: (out / "episodes.jsonl").exists() and b"\n" in (out / "episodes.jsonl").read_bytes(), 60)
     os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
     started = time.time()
     _, err = proc.communicate(timeout=30)
