@@ -31,6 +31,7 @@ RANDOM_ROLLOUTS = 12
 MAX_RANDOM_RATE = 0.5
 PER_TEMPLATE = {"test": 12, "train": 15}
 MAX_TRIES = 150  # candidates drawn per template and split before giving up on it
+SEEDS_PER_SPLIT = 1000  # a template's split draws its candidates' seeds from a block of this many
 FLOOR_TOP = 0.4
 FIXED, DYNAMIC = True, False
 NONE, GREEN, BLUE, RED = 0, 1, 2, 3
@@ -335,32 +336,39 @@ def build(templates: list[str] | None = None, cache: Path | None = None, log: Ca
     return _task_file(tasks)
 
 
-def with_train(data: dict, cache: Path | None = None, log: Callable[[str], None] = print) -> dict:
-    """The task file with its train tasks made afresh (PER_TEMPLATE["train"] per template) and its test tasks as they
-    are: the train candidates' seeds are apart from the test ones', and the first n train tasks of a template are the
-    same whatever the count, so a larger train split only adds tasks. Tasks are in `build`'s order (per template, its
-    test tasks, then its train ones), so the file is the one a whole build writes."""
+def with_train(data: dict, cache: Path | None = None, log: Callable[[str], None] = print,
+               per_template: int | None = None, max_tries: int = MAX_TRIES) -> dict:
+    """The task file with its train tasks made afresh (`per_template` per template, from at most `max_tries`
+    candidates each) and its test tasks as they are: the train candidates' seeds are apart from the test ones', and
+    the first n train tasks of a template are the same whatever the count, so a larger train split only adds tasks.
+    Tasks are in `build`'s order (per template, its test tasks, then its train ones), so with the defaults the file
+    is the one a whole build writes."""
+    if not 1 <= max_tries <= SEEDS_PER_SPLIT:
+        raise ValueError(f"max_tries {max_tries}: at most {SEEDS_PER_SPLIT} (the seeds of a template's split)")
+    per_template = PER_TEMPLATE["train"] if per_template is None else per_template
     tried = _read_cache(cache)
     test: dict[str, list[dict]] = {}
     for task in data["tasks"]:
         if task["split"] != "train":
             test.setdefault(task["template"], []).append(task)
-    return _task_file([task for name in TEMPLATES
-                       for task in (*test.get(name, []), *template_tasks(name, "train", tried, cache, log))])
+    tasks = [task for name in TEMPLATES
+             for task in (*test.get(name, []), *template_tasks(name, "train", tried, cache, log, per_template, max_tries))]
+    return _task_file(tasks, {**PER_TEMPLATE, "train": per_template}, max_tries)
 
 
 def template_tasks(name: str, split: str, tried: dict[str, dict | None], cache: Path | None,
-                   log: Callable[[str], None]) -> list[dict]:
-    """The split's tasks of one template: the first PER_TEMPLATE[split] candidates kept, drawn from seeds that depend
-    on the template and the split alone (so runs over disjoint templates or splits parallelize)."""
+                   log: Callable[[str], None], count: int | None = None, max_tries: int = MAX_TRIES) -> list[dict]:
+    """The split's tasks of one template: the first `count` (PER_TEMPLATE[split]) candidates kept, drawn from seeds
+    that depend on the template and the split alone (so runs over disjoint templates or splits parallelize)."""
+    count = PER_TEMPLATE[split] if count is None else count
     t_index = list(TEMPLATES).index(name)  # seeds depend on the template, not on which ones this run builds
     s_index = list(PER_TEMPLATE).index(split)
     size, make = TEMPLATES[name]
     tasks = []
-    for attempt in range(MAX_TRIES):
-        if len(tasks) == PER_TEMPLATE[split]:
+    for attempt in range(max_tries):
+        if len(tasks) == count:
             break
-        seed = (t_index * 10 + s_index) * 1000 + attempt
+        seed = (t_index * 10 + s_index) * SEEDS_PER_SPLIT + attempt
         level = make(np.random.default_rng([SEED, seed]))
         key = f"{name}:{seed}"
         if key not in tried:
@@ -376,7 +384,7 @@ def template_tasks(name: str, split: str, tried: dict[str, dict | None], cache: 
                       "level": level.model_dump(mode="json"), **record})
         log(f"{task_id}: seed {seed}, random {record['random_success_rate']:.2f}, "
             f"solution {len(record['solution'])} decisions")
-    log(f"{name} {split}: kept {len(tasks)}/{PER_TEMPLATE[split]}")
+    log(f"{name} {split}: kept {len(tasks)}/{count}")
     return tasks
 
 
@@ -389,12 +397,12 @@ def _read_cache(cache: Path | None) -> dict[str, dict | None]:
     return tried
 
 
-def _task_file(tasks: list[dict]) -> dict:
-    return {
-        "generator": {"module": __name__, "seed": SEED, "random_rollouts": RANDOM_ROLLOUTS,
-                      "max_random_rate": MAX_RANDOM_RATE, "per_template": PER_TEMPLATE},
-        "tasks": tasks,
-    }
+def _task_file(tasks: list[dict], per_template: dict[str, int] = PER_TEMPLATE, max_tries: int = MAX_TRIES) -> dict:
+    generator = {"module": __name__, "seed": SEED, "random_rollouts": RANDOM_ROLLOUTS,
+                 "max_random_rate": MAX_RANDOM_RATE, "per_template": per_template}
+    if max_tries != MAX_TRIES:  # the shipped file's generator record names only the defaults
+        generator["max_tries"] = max_tries
+    return {"generator": generator, "tasks": tasks}
 
 
 def main() -> None:
@@ -404,9 +412,14 @@ def main() -> None:
     parser.add_argument("--cache", type=Path, help="JSON-lines cache of tried candidates: resume where a run stopped")
     parser.add_argument("--train-only", action="store_true",
                         help="make only the train tasks, into the --out file, keeping its test tasks as they are")
+    parser.add_argument("--train-per-template", type=int, default=PER_TEMPLATE["train"],
+                        help="with --train-only: train tasks per template (a larger count only adds tasks)")
+    parser.add_argument("--max-tries", type=int, default=MAX_TRIES,
+                        help=f"with --train-only: candidates drawn per template (at most {SEEDS_PER_SPLIT})")
     args = parser.parse_args()
     if args.train_only:
-        data = with_train(read_json_file(args.out), args.cache)
+        data = with_train(read_json_file(args.out), args.cache, per_template=args.train_per_template,
+                          max_tries=args.max_tries)
     else:
         data = build(args.template, args.cache)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -4,6 +4,7 @@ import json
 import math
 
 import numpy as np
+import pytest
 
 from icprl_core.tasks import read_json_file
 from icprl_envs_kinetix import tasks
@@ -59,7 +60,7 @@ def test_a_train_task_is_remade_from_its_seed_as_shipped(monkeypatch):
     assert made[0] == shipped["m/two_link_arm_train_01"]
 
 
-def test_train_only_keeps_the_test_tasks_and_only_adds_train_ones(monkeypatch, tmp_path):
+def test_train_only_keeps_the_test_tasks_and_only_adds_train_ones(tmp_path):
     """`--train-only` with fewer train tasks per template: the test tasks as they are, the train ones a prefix of the
     shipped ones, in a whole build's order (a cache of the shipped records stands in for the solver)."""
     from icprl_envs_kinetix import build_tasks
@@ -77,9 +78,16 @@ def test_train_only_keeps_the_test_tasks_and_only_adds_train_ones(monkeypatch, t
                 record = {k: task[k] for k in ("solution", "solution_steps", "random_success_rate")}
                 handle.write(json.dumps({"key": f"{name}:{seed}", "record": record if seed == task["seed"] else None})
                              + "\n")
-    monkeypatch.setitem(build_tasks.PER_TEMPLATE, "train", 1)
-    made = build_tasks.with_train(data, cache, log=lambda line: None)
+    made = build_tasks.with_train(data, cache, log=lambda line: None, per_template=1)
     test = [t for t in data["tasks"] if t["split"] == "test"]
     assert made["tasks"] == [t for name in build_tasks.TEMPLATES  # in a whole build's order: per template, test first
                              for t in (*[t for t in test if t["template"] == name], firsts[name])]
     assert made["generator"]["per_template"] == {"test": 12, "train": 1}
+
+
+def test_train_only_refuses_more_tries_than_a_split_has_seeds():
+    """A template's train seeds are a block of SEEDS_PER_SPLIT: more tries would draw the next split's."""
+    from icprl_envs_kinetix import build_tasks
+
+    with pytest.raises(ValueError, match="at most 1000"):
+        build_tasks.with_train(_shipped(), max_tries=1001, log=lambda line: None)
