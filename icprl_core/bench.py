@@ -13,6 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field
 
+from icprl_core import provenance
 from icprl_core.metrics import summarize
 from icprl_core.models import AgentConfig, EpisodeJob, EpisodeRecord
 from icprl_core.plugins import RegistryError, registry
@@ -20,6 +21,7 @@ from icprl_core.report import write_summary
 from icprl_core.results import CONFIG, EPISODES, ResultsFile, atomic_write, episode_key
 from icprl_core.runner import run_batch
 from icprl_core.seeds import episode_seed
+from icprl_core.validation import one_line
 
 SUMMARY_EVERY_S = 5.0
 
@@ -102,8 +104,10 @@ def plan_jobs(config: BenchConfig) -> list[EpisodeJob]:
     ]
 
 
-def prepare_out(config: BenchConfig, out: Path, resume: bool) -> list[EpisodeRecord]:
-    """Create or reopen the output folder; returns the episodes already recorded there."""
+def prepare_out(config: BenchConfig, out: Path, resume: bool,
+                components: dict[str, dict[str, Any]]) -> list[EpisodeRecord]:
+    """Create or reopen the output folder; returns the episodes already recorded there. A run is continued only with
+    the configuration and the components (provenance.py) it began with."""
     results = ResultsFile(out / EPISODES)
     config_path = out / CONFIG
     if config_path.exists():
@@ -117,10 +121,18 @@ def prepare_out(config: BenchConfig, out: Path, resume: bool) -> list[EpisodeRec
             changed = sorted(k for k in config.identity() if saved.identity().get(k) != config.identity().get(k))
             raise BenchError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
         try:
+            saved_components = provenance.read(out)
+        except ValueError as exc:
+            raise BenchError(f"{out / provenance.PROVENANCE}: unreadable ({one_line(exc)})") from None
+        if saved_components is not None and (changes := provenance.changes(saved_components, components)):
+            raise BenchError(f"--resume: {out} began with other components ({'; '.join(changes)}); its records "
+                             "would mix two agents: run it again in another --out")
+        try:
             return results.load()
         except ValueError as exc:  # CorruptResults: its line names the file and the line
             raise BenchError(str(exc)) from None
     out.mkdir(parents=True, exist_ok=True)
+    provenance.write(out, components)
     atomic_write(config_path, config.model_dump_json(indent=2) + "\n")
     return []
 
@@ -149,7 +161,11 @@ def run_bench(
     """Run (or continue) a benchmark; returns the summary. Records are appended as episodes finish."""
     validate(config)
     jobs = plan_jobs(config)
-    done = prepare_out(config, out, resume)
+    try:
+        components = provenance.provenance(config)
+    except (ValueError, FileNotFoundError) as exc:  # a fingerprint refused its options (a missing checkpoint, say)
+        raise BenchError(one_line(exc)) from None
+    done = prepare_out(config, out, resume, components)
     planned = {(j.env, j.task_id, j.run) for j in jobs}
     # The last record of an episode stands; one that ended in an error (a model server down, say) is played again.
     latest = {episode_key(r): r for r in done if episode_key(r) in planned}

@@ -1,6 +1,9 @@
 """The extension points of ICPRL. Every hook hands the plugin a `register` callback (or the CLI group).
 
-`register(name, factory, **meta)`: `factory(**options)` builds the component; `name` is what users type.
+`register(name, factory, **meta)`: `factory(**options)` builds the component; `name` is what users type. The meta
+the core reads: `fingerprint=f`, `f(**options) -> str`, what the options resolve to (a checkpoint's digest), which a
+run's provenance.json records so that `--resume` refuses a changed component (envs, policies, world models);
+`trainer=` for `icprl train-wm` (world models); `gym_id=` (environments).
 """
 
 import pluggy

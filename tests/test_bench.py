@@ -4,12 +4,13 @@ import json
 import re
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import time
 
 import pytest
-from venvs import PluginVenv
+from venvs import PLUGINS, PluginVenv
 
 
 def episodes(out):
@@ -170,6 +171,38 @@ def test_existing_folder_needs_resume_and_resume_needs_the_same_config(plugin_ve
     assert again.returncode != 0 and "--resume" in again.stderr
     other = plugin_venv.icprl("bench", "--env", "toss", "--tasks", "2", "--seed", "3", "--out", out, "--resume")
     assert other.returncode != 0 and "seed" in other.stderr
+
+
+def test_resume_refuses_a_run_whose_plugin_changed_under_the_same_names(fresh_venv: PluginVenv, tmp_path):
+    """The same command after an upgrade that changed a default: the run's records would mix two envs."""
+    plugin = tmp_path / "icprl-testenv"
+    shutil.copytree(PLUGINS / "icprl-testenv", plugin)
+    fresh_venv.pip("install", str(plugin))
+    out = tmp_path / "run"
+    args = ["bench", "--env", "toss", "--tasks", "2", "--out", str(out)]
+    fresh_venv.icprl(*args, check=True)
+    components = json.loads((out / "provenance.json").read_text())
+    assert components["environments:toss"]["options"]["tasks"] == 12
+    assert components["policies:mock"]["distribution"] == "icprl"
+    fresh_venv.icprl(*args, "--resume", check=True)  # nothing changed: it continues
+    recorded = (out / "provenance.json").read_text()
+    (out / "provenance.json").write_text("[[[")
+    torn = fresh_venv.icprl(*args, "--resume")
+    assert torn.returncode != 0 and torn.stderr.strip().startswith(f"Error: {out / 'provenance.json'}: unreadable (")
+    assert len(torn.stderr.strip().splitlines()) == 1
+    (out / "provenance.json").write_text(recorded)
+    project = plugin / "pyproject.toml"
+    project.write_text(project.read_text().replace('version = "0.3.0"', 'version = "0.4.0"'))
+    source = plugin / "icprl_testenv" / "env.py"
+    source.write_text(source.read_text().replace('tasks: int = 12', 'tasks: int = 14'))
+    fresh_venv.pip("install", str(plugin))
+    changed = fresh_venv.icprl(*args, "--resume")
+    assert changed.returncode != 0 and "Traceback" not in changed.stderr
+    assert changed.stderr.strip().splitlines() == [
+        f"Error: --resume: {out} began with other components (environment toss: icprl-testenv 0.3.0 -> icprl-testenv "
+        "0.4.0; environment toss: tasks 12 -> 14); its records would mix two agents: run it again in another --out"]
+    (out / "provenance.json").unlink()  # a run begun before components were recorded: nothing to compare
+    fresh_venv.icprl(*args, "--resume", check=True)
 
 
 def test_report_merges_runs_and_show_renders(plugin_venv: PluginVenv, tmp_path):

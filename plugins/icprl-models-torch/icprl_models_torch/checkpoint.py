@@ -9,6 +9,7 @@ name, `NAME/MEMBER` one network of a shipped routed checkpoint (`all/recipe`), a
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 from importlib import resources
@@ -71,6 +72,22 @@ def fingerprint(folder: Path) -> tuple[tuple[str, int, int], ...]:
     return tuple((str(p.relative_to(folder)), p.stat().st_size, p.stat().st_mtime_ns) for p in files)
 
 
+def digest(model: str | Path | None) -> str:
+    """What `model` resolves to, as a run's provenance records it: a SHA-256 of the checkpoint's weights, each
+    network's config and its routes, not of its card or training figures (a byte-identical retraining is the same
+    checkpoint; a retraining under the same name that changed a weight is not)."""
+    folder = resolve(model)
+    if not (folder / ROUTES).exists() and not ((folder / WEIGHTS).exists() and (folder / CONFIG).exists()):
+        raise not_a_checkpoint(folder)
+    sha = hashlib.sha256()
+    for path in sorted(p for p in folder.rglob("*") if p.name in (WEIGHTS, CONFIG, ROUTES)):
+        data = path.read_bytes()
+        if path.name == CONFIG:
+            data = json.dumps(json.loads(data).get("model", {}), sort_keys=True).encode()
+        sha.update(f"{path.relative_to(folder)}\0{len(data)}\0".encode() + data)
+    return sha.hexdigest()
+
+
 def save(net: WorldModelNet | Ensemble, folder: Path, meta: dict[str, Any]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     save_file({k: v.contiguous() for k, v in net.state_dict().items()}, str(folder / WEIGHTS))
@@ -84,13 +101,17 @@ def load(folder: Path) -> tuple[WorldModelNet | Ensemble | Routed, dict[str, Any
     if (folder / ROUTES).exists():
         return load_routed(folder)
     if not (folder / WEIGHTS).exists() or not (folder / CONFIG).exists():
-        raise FileNotFoundError(f"{folder}: not a torch world-model checkpoint (needs {CONFIG} and {WEIGHTS}; "
-                                f"shipped by name: {', '.join(shipped_names())})")
+        raise not_a_checkpoint(folder)
     meta = json.loads((folder / CONFIG).read_text())
     net = build(ModelConfig.model_validate(meta.get("model", {})))
     net.load_state_dict(load_file(str(folder / WEIGHTS)))
     net.eval()
     return net, meta
+
+
+def not_a_checkpoint(folder: Path) -> FileNotFoundError:
+    return FileNotFoundError(f"{folder}: not a torch world-model checkpoint (needs {CONFIG} and {WEIGHTS}; "
+                             f"shipped by name: {', '.join(shipped_names())})")
 
 
 def load_routed(folder: Path) -> tuple[Routed, dict[str, Any]]:

@@ -7,7 +7,8 @@ from icprl_core.plugins import lazy
 
 @hookimpl
 def icprl_register_policies(register):
-    register("torch", lazy("icprl_models_torch.policy:TorchPolicy"))
+    register("torch", lazy("icprl_models_torch.policy:TorchPolicy"),
+             fingerprint=lazy("icprl_models_torch.policy:digest"))
 
 
 @hookimpl
@@ -16,4 +17,5 @@ def icprl_register_world_models(register):
         "torch",
         lazy("icprl_models_torch.world_model:shared"),
         trainer=lazy("icprl_models_torch.train:train_world_model"),
+        fingerprint=lazy("icprl_models_torch.world_model:digest"),
     )

@@ -26,11 +26,17 @@ import torch
 
 from icprl_core.models import DecisionRequest
 from icprl_core.protocols import ActionCodec, EnumerableCodec
+from icprl_models_torch import checkpoint
 from icprl_models_torch.history import distances, failed_attempts, nearness
 from icprl_models_torch.model import row_expected_p
 from icprl_models_torch.world_model import REMEMBERED, count, shared
 
 DEFAULT_MODEL = "all"
+
+
+def digest(model: str | None = None, **_options: object) -> str:
+    """What the policy's `model` resolves to (its run's provenance: the checkpoint's weights, configs and routes)."""
+    return checkpoint.digest(model or DEFAULT_MODEL)
 
 
 class TorchPolicy:

@@ -116,6 +116,12 @@ def shared(model: str | None = None, device: str = "cpu", threads: int = 1,
     return world_model
 
 
+def digest(model: str | None = None, **_options: object) -> str:
+    """What the world model's `model` resolves to (its run's provenance: the checkpoint's weights, configs and
+    routes)."""
+    return checkpoint.digest(model or None)
+
+
 def scene(request: DecisionRequest) -> tuple[int, str]:
     """A decision's observation object and env: what observation_key hashes, unhashed."""
     return id(request.observation), request.env

@@ -319,6 +319,29 @@ def test_two_checkpoints_of_the_torch_world_model_read_apart_in_the_report(tmp_p
     assert "| mock + torch (perturbation) | iphyre |" in text and "| mock + torch[all] (perturbation) | iphyre |" in text
 
 
+def test_a_run_is_not_resumed_with_a_checkpoint_retrained_under_its_path(tmp_path):
+    """The same command, the same `model=DIR`, other weights in DIR: resuming would mix two world models' records. A
+    byte-identical copy of the weights (a card rewritten beside them) continues."""
+    import shutil
+
+    from icprl_core.bench import BenchConfig, BenchError, run_bench
+    from icprl_core.models import AgentConfig, SearchConfig
+
+    folder = tmp_path / "ckpt"
+    shutil.copytree(checkpoint.shipped("phyre-iphyre"), folder)
+    agent = AgentConfig(world_model="torch", world_model_options={"model": str(folder)}, search=SearchConfig(samples=4))
+    config, out = BenchConfig(envs=["iphyre"], tasks=1, agent=agent), tmp_path / "run"
+    run_bench(config, out)
+    recorded = json.loads((out / "provenance.json").read_text())["world_models:torch"]
+    assert recorded["fingerprint"] == checkpoint.digest("phyre-iphyre")
+    (folder / "model_card.md").write_text("rewritten\n")
+    run_bench(config, out, resume=True)
+    shutil.copy(checkpoint.shipped("all") / "recipe" / checkpoint.WEIGHTS, folder / checkpoint.WEIGHTS)
+    with pytest.raises(BenchError, match=r"began with other components \(world model torch: what its options "
+                                         r"resolve to changed \("):
+        run_bench(config, out, resume=True)
+
+
 def test_the_card_s_curate_line_rebuilds_the_dataset_s_configuration(tmp_path):
     pytest.importorskip("icprl_envs_kinetix")
     from click.testing import CliRunner
