@@ -8,7 +8,8 @@ baseline, trained and run in the same invocation.
 
     python benchmarks/torch_validation_share.py --root DIR --env ENV --tasks N [--model all/recipe]
         [--variant 'NAME:KEY=VALUE[;KEY=VALUE...]' ...] [--agents mock,mock+torch-all,torch,torch+torch-all]
-        [--runs 3] [--workers 2] [--invalid-share 0.0] [--threads 1] [--seeds S,S,...] [--out DIR]
+        [--runs 3] [--workers 2] [--invalid-share 0.0] [--threads 1] [--seeds S,S,...] [--env-option KEY=VALUE ...]
+        [--out DIR]
 
 A variant's KEY is a train-wm option (`image_size=96`; VALUE read as JSON where it parses), or `data.ENV` for a
 dataset folder (relative to --root) that replaces the recipe's ENV dataset (`data.phyre=wm-sampled/phyre`: the same
@@ -18,6 +19,10 @@ what trains sees of --env is its dataset less the held-out tasks (written under 
 model's per-epoch held-out figures are on its own recipe's held-out examples (nothing is selected on them: the last
 epoch is kept). An --out of an earlier invocation keeps what it trained and ran: a model trained on the same recipe
 is not trained again, and the agents' runs are continued (`--resume`, configurations checked).
+
+--env-option gives --env's options, for choosing the held-out tasks and for the agents' runs: `task_file=FILE`, a
+task file in the env's own format whose train split is the validation set (tasks no recipe has, when they are a
+larger generated split's last levels, say: the recipes' datasets then lose nothing).
 
 --seeds trains each recipe at each seed (the checkpoint's own seed keeps the plain model name, `models/recipe`; the
 others are `models/recipe-seedS`), compares every model's AUROC, and runs each agent that reads a model with each,
@@ -86,6 +91,10 @@ def subset(source: Path, dest: Path, tasks: set[str], keep: bool) -> Path:
     return dest
 
 
+def examples_in(dataset: Path) -> int:
+    return sum(1 for line in (dataset / "examples.jsonl").read_text().splitlines() if line.strip())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", type=Path, required=True)
@@ -104,6 +113,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="training threads (the shipped recipes: 1)")
     parser.add_argument("--seeds", default="", help="training seeds, comma-separated (default: the checkpoint's): "
                         "each recipe is trained and run at each, and the agents' means printed")
+    parser.add_argument("--env-option", action="append", default=[], help="KEY=VALUE for --env (repeatable)")
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args()
     if args.tasks < 1:
@@ -145,7 +155,11 @@ def main() -> None:
         wrong = [(e, p) for e, p in data.items() if env_of(root / p) != e]
         if wrong:
             parser.error(f"--variant {name}: {root / wrong[0][1]} does not hold {wrong[0][0]}")
-    env = registry().make_environment(args.env)
+    try:
+        env_options = assignments(";".join(args.env_option), "--env-option")
+    except ValueError as exc:
+        parser.error(str(exc))
+    env = registry().make_environment(args.env, **env_options)
     held = set(env.task_ids("train")[: args.tasks])
     env.close()
     print(f"{args.env}: the first {len(held)} train tasks held out; recipe of {path}, datasets under {root}")
@@ -163,7 +177,7 @@ def main() -> None:
         owners.append(name)
         train_paths = [fit if e == args.env else root / p for e, p in sources.items()]
         recipe_options = {**options, **changes, "more_data": [str(p) for p in train_paths[1:]],
-                          "heldout_data": str(val)}
+                          "heldout_data": str(val) if examples_in(val) else None}  # None: its data has none
         for s in seeds:  # the checkpoint's seed keeps the plain name: an --out of an earlier invocation still serves
             tag = name if s == seed else f"{name}-seed{s}"
             model = out / "models" / tag
@@ -176,6 +190,9 @@ def main() -> None:
     print("AUROC on the held-out tasks' examples (rows: whose curation; columns: the model trained by each recipe)")
     print(f"  {'examples of':<24} {'n':>5} {'solving':>7}" + "".join(f" | {name:>12}" for name, _ in nets))
     for val, _, owners in val_sets.values():
+        if not examples_in(val):
+            print(f"  {','.join(owners):<24} {0:>5}: its data has none of the held-out tasks")
+            continue
         sets = load_datasets([val])
         figures = [evaluate(net, Tensors(sets, net.config)) for _, net in nets]
         cells = "".join(f" | {auroc_text(f['auroc']):>12}" for f in figures)
@@ -192,7 +209,8 @@ def main() -> None:
         for name, s, tag, model in models if reads_model else models[:1]:
             args.torch_all = str(model)
             config = BenchConfig(envs=[args.env], split="train", tasks=args.tasks, runs=args.runs,
-                                 workers=args.workers, agent=agent(label, args))
+                                 workers=args.workers, env_options={args.env: env_options} if env_options else {},
+                                 agent=agent(label, args))
             folder = out / "runs" / label / (tag if reads_model else "")
             summary = run_bench(config, folder, resume=(folder / "config.json").exists())[args.env]
             rates = summary["success_rate_at"]

@@ -101,6 +101,35 @@ def test_an_out_reused_with_another_variant_keeps_each_curation_s_share_apart(ro
             assert wanted == (share / "examples.jsonl").read_text().splitlines()
 
 
+def test_a_task_file_s_train_split_is_the_validation_set_and_the_agents_play_it(root, tmp_path):
+    """--env-option task_file=F: the held-out tasks are F's train split, here two train levels past the ones the
+    recipe curated, so no recipe loses data, its row says it has none of them, and the agents play F's levels."""
+    import gzip
+
+    from icprl_envs_cutrope.tasks import read_task_set
+
+    shipped = read_task_set(None)
+    later = [level for level in shipped.train_levels if level.id.endswith("-03")][:HELD]  # not in the first 6
+    ids = {level.id for level in later}
+    train_ids = {level.id for level in shipped.train_levels}
+    kept = [s for s in shipped.solutions if s.level_id not in train_ids or s.level_id in ids]
+    task_file = tmp_path / "validation.json.gz"
+    task_file.write_bytes(gzip.compress(type(shipped)(levels=shipped.levels, train_levels=later,
+                                                      solutions=kept).model_dump_json().encode()))
+    out = tmp_path / "out"
+    done = run(root, "--env-option", f"task_file={task_file}", "--agents", "mock", "--runs", "1", "--workers", "1",
+               "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "  recipe                       0: its data has none of the held-out tasks" in done.stdout.splitlines()
+    config = json.loads((out / "models" / "recipe" / "config.json").read_text())
+    assert config["heldout_data"] is None
+    episodes = (out / "runs" / "mock" / "episodes.jsonl").read_text().splitlines()
+    played = {json.loads(line)["task_id"] for line in episodes}
+    assert played == ids
+    bench = json.loads((out / "runs" / "mock" / "config.json").read_text())
+    assert bench["env_options"] == {"cutrope": {"task_file": str(task_file)}}
+
+
 def test_each_agent_row_gives_its_runs_spread(root):
     out = root / "spread"
     done = run(root, "--agents", "mock", "--runs", "2", "--workers", "1", "--out", str(out))

@@ -352,7 +352,8 @@ def with_train(data: dict, cache: Path | None = None, log: Callable[[str], None]
         if task["split"] != "train":
             test.setdefault(task["template"], []).append(task)
     tasks = [task for name in TEMPLATES
-             for task in (*test.get(name, []), *template_tasks(name, "train", tried, cache, log, per_template, max_tries))]
+             for task in (*test.get(name, []),
+                          *template_tasks(name, "train", tried, cache, log, per_template, max_tries))]
     return _task_file(tasks, {**PER_TEMPLATE, "train": per_template}, max_tries)
 
 
