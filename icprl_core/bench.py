@@ -126,7 +126,7 @@ def prepare_out(config: BenchConfig, out: Path, resume: bool,
             raise BenchError(f"{out / provenance.PROVENANCE}: unreadable ({one_line(exc)})") from None
         if saved_components is not None and (changes := provenance.changes(saved_components, components)):
             raise BenchError(f"--resume: {out} began with other components ({'; '.join(changes)}); its records "
-                             "would mix two agents: run it again in another --out")
+                             "would come from two setups: run it again in another --out")
         try:
             return results.load()
         except ValueError as exc:  # CorruptResults: its line names the file and the line

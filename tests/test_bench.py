@@ -200,7 +200,8 @@ def test_resume_refuses_a_run_whose_plugin_changed_under_the_same_names(fresh_ve
     assert changed.returncode != 0 and "Traceback" not in changed.stderr
     assert changed.stderr.strip().splitlines() == [
         f"Error: --resume: {out} began with other components (environment toss: icprl-testenv 0.3.0 -> icprl-testenv "
-        "0.4.0; environment toss: tasks 12 -> 14); its records would mix two agents: run it again in another --out"]
+        "0.4.0; environment toss: tasks 12 -> 14); its records would come from two setups: run it again in another "
+        "--out"]
     (out / "provenance.json").unlink()  # a run begun before components were recorded: nothing to compare
     fresh_venv.icprl(*args, "--resume", check=True)
 
