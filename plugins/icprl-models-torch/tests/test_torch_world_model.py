@@ -204,7 +204,7 @@ def test_a_task_given_twice_or_held_out_and_trained_on_is_refused(tmp_path):
         train_world_model(data, tmp_path / "m", heldout_data=str(copy), **SMALL)
 
 
-@pytest.mark.parametrize("name", ["all/recipe", "all/sampled-phyre", "all-ensemble"])
+@pytest.mark.parametrize("name", ["all/recipe", "all/sampled-phyre", "all/grown", "all-ensemble"])
 def test_the_all_env_networks_load_by_name_and_their_cards_give_every_env(name):
     assert checkpoint.shipped_names() == ["all", "all-ensemble", "phyre-iphyre"]
     wm = TorchWorldModel(model=name)
@@ -451,9 +451,9 @@ def test_a_routed_checkpoint_s_network_is_one_network(tmp_path):
         checkpoint.load(tmp_path / "r")
 
 
-def test_the_shipped_all_routes_phyre_to_its_sampled_curation_network_and_its_card_gives_each_env():
+def test_the_shipped_all_routes_phyre_and_kinetix_to_their_networks_and_its_card_gives_each_env():
     wm = TorchWorldModel(model="all")
-    assert wm.meta["routes"] == {"phyre": "sampled-phyre"} and wm.meta["default"] == "recipe"
+    assert wm.meta["routes"] == {"phyre": "sampled-phyre", "kinetix": "grown"} and wm.meta["default"] == "recipe"
     assert checkpoint.resolve("all/recipe") == checkpoint.shipped("all") / "recipe"
     members = wm.meta["members"]
     assert members["sampled-phyre"]["curation"]["wm-train/phyre-sampled"]["solving"] == "sampled"
@@ -465,5 +465,10 @@ def test_the_shipped_all_routes_phyre_to_its_sampled_curation_network_and_its_ca
         assert f"| {env} | `{name}` | {auc:.3f} |" in card
     rebuild = [line for line in card.splitlines() if line.startswith("icprl ")]
     assert [line for line in rebuild if line.startswith("icprl train-wm")] == [
-        line for m in ("recipe", "sampled-phyre") for line in
+        line for m in ("recipe", "sampled-phyre", "grown") for line in
         (wm.path / m / "model_card.md").read_text().splitlines() if line.startswith("icprl train-wm")]
+    assert set(rebuild) >= {line for line in (wm.path / "grown" / "model_card.md").read_text().splitlines()
+                            if line.startswith("icprl curate")}
+    assert members["grown"]["options"] == members["recipe"]["options"]
+    assert members["grown"]["curation"]["wm-grown/kinetix"]["env_options"] == {
+        "kinetix": {"task_file": "wm-grown/kinetix-levels.json.gz"}}
