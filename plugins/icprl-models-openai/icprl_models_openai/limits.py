@@ -68,19 +68,6 @@ def check_raw_json(raw: bytes, limits: Limits) -> None:
                             f"{limits.max_json_containers}")
 
 
-def json_depth(value: Any) -> int:
-    """The nesting depth of parsed JSON (a scalar is 0, `[]` is 1), without recursion."""
-    depth, stack = 0, [(value, 1)]
-    while stack:
-        node, level = stack.pop()
-        children = node.values() if isinstance(node, dict) else node if isinstance(node, list) else None
-        if children is None:
-            continue
-        depth = max(depth, level)
-        stack.extend((child, level + 1) for child in children if isinstance(child, (dict, list)))
-    return depth
-
-
 def check_messages(messages: Any, limits: Limits) -> None:
     """Count image parts and text characters of chat messages before any image is decoded or text tokenized."""
     if not isinstance(messages, list):

@@ -41,9 +41,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from icprl_core.models import Usage, total_usage, usage_of
 from icprl_core.prompting import Prompt
-from icprl_core.validation import first_error
+from icprl_core.validation import TooDeep, first_error, untrusted_json
 
-from icprl_models_openai.limits import LimitExceeded, Limits, check_messages, check_raw_json, json_depth
+from icprl_models_openai.limits import LimitExceeded, Limits, check_messages, check_raw_json
 from icprl_models_openai.messages import MessageError, from_messages
 
 log = logging.getLogger(__name__)
@@ -298,15 +298,13 @@ class ChatServer(ThreadingHTTPServer):
         """The chat completion for a request body, or `LimitExceeded` saying what was refused and why."""
         limits = self.limits
         deadline = (received or time.monotonic()) + limits.max_request_s
-        check_raw_json(raw, limits)
+        check_raw_json(raw, limits)  # its bracket depth bounds the parsed depth: nothing deeper is decoded
         try:
-            body = json.loads(raw)
-        except RecursionError:
-            raise LimitExceeded(f"JSON nested over the nesting depth limit of {limits.max_json_depth}") from None
+            body = untrusted_json(raw)
+        except TooDeep as exc:  # a max_json_depth set past what the decoder is given
+            raise LimitExceeded(str(exc)) from None
         except ValueError:
             raise LimitExceeded("the request body is not JSON") from None
-        if (depth := json_depth(body)) > limits.max_json_depth:
-            raise LimitExceeded(f"JSON nested {depth} deep is over the nesting depth limit of {limits.max_json_depth}")
         if isinstance(body, dict):
             check_messages(body.get("messages"), limits)
         try:

@@ -167,9 +167,16 @@ def test_json_nested_100000_deep_is_refused_before_parsing(served):
     _refused(_post(server, content=b"[" * 100_000 + b"]" * 100_000), 400, "nesting depth limit of 32")
     _refused(_post(server, content=b'{"messages": ' + b"[" * 500 + b"]" * 500 + b"}"), 400, "nesting depth")
     _refused(_post(server, content=b"[" + b"[]," * 20_000 + b"[]]"), 400, "objects and arrays")
-    deep_in_a_string = _body("[" * 100)  # brackets quoted in a prompt are counted, but the exact depth decides
+    deep_in_a_string = _body("[" * 100)  # brackets quoted in a prompt count too: the bound is on the bytes
     assert _post(server, deep_in_a_string).status_code == 400
     assert _post(server, _body("[[x]] " * 10)).status_code == 200
+    _healthy(server)
+
+
+def test_a_depth_limit_set_past_the_decoder_s_is_refused_at_the_decoder_s(served):
+    server, model = served(max_json_depth=100_000)
+    _refused(_post(server, content=b"[" * 300 + b"]" * 300), 400, "nested too deeply (300 brackets deep; at most 256)")
+    assert not model.calls
     _healthy(server)
 
 
