@@ -1,11 +1,11 @@
-"""What a run's components were when it began, so that `--resume` never mixes the records of two agents.
+"""What a run's components were when it began, so that `--resume` never mixes the records of two setups.
 
 A run's config names its components and the options it was given; the same names can mean other things later: a
 plugin upgraded, an option's default changed, a checkpoint retrained under the same name. `provenance.json` records,
 for each env, the policy, the world model and a named scoring strategy: the distribution and version that
 registered it, its options with the factory's defaults filled in, and, where the plugin registered a `fingerprint`
 (`register(name, factory, fingerprint=f)`, `f(**options) -> str`), what those options resolve to (the torch plugin:
-a digest of the checkpoint's files). A run continued with anything of it changed is refused in one line naming it.
+a digest of the checkpoint's weights, configs and routes). A run continued with anything of it changed is refused in one line naming it.
 """
 
 from __future__ import annotations
