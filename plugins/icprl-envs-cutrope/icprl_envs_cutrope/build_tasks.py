@@ -364,6 +364,17 @@ def with_train(task_set: TaskSet, per_family: int, max_candidates: int) -> TaskS
     return TaskSet(levels=task_set.levels, train_levels=levels, solutions=[*kept, *solutions])
 
 
+def validation_set(task_set: TaskSet, last: int) -> TaskSet:
+    """`task_set` with only the last `last` train levels of each family as its train split (their solutions kept):
+    of a larger generated split, levels that a model trained on the shipped split, its first ones, never saw."""
+    if last < 1:
+        raise ValueError(f"--validation {last}: at least 1 level per family")
+    kept = [level for family in FAMILIES for level in [lv for lv in task_set.train_levels if lv.box == family][-last:]]
+    dropped = {level.id for level in task_set.train_levels} - {level.id for level in kept}
+    return TaskSet(levels=task_set.levels, train_levels=kept,
+                   solutions=[s for s in task_set.solutions if s.level_id not in dropped])
+
+
 def _layout(level: Level) -> str:
     """What a level is, without its name and box."""
     return level.model_dump_json(exclude={"id", "box"})
@@ -379,7 +390,17 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "data" / TASK_FILE)
     parser.add_argument("--train-only", action="store_true", help="only make the train levels, into the --out file")
     parser.add_argument("--train-per-family", type=int, default=TRAIN_PER_FAMILY, help="train levels per family")
+    parser.add_argument("--validation", type=int, metavar="N",
+                        help="write to --out the --from file with only its last N train levels per family")
+    parser.add_argument("--from", dest="source", type=Path, help="with --validation: the task file to take them from")
     args = parser.parse_args()
+    if args.validation is not None:
+        if args.source is None:
+            parser.error("--validation needs --from FILE")
+        task_set = validation_set(read_task_set(args.source), args.validation)
+        args.out.write_bytes(gzip.compress(task_set.model_dump_json().encode(), mtime=0))
+        print(f"wrote {args.out}: {len(task_set.levels)} test and {len(task_set.train_levels)} train levels")
+        return
     if args.train_only:
         task_set = read_task_set(args.out)
     else:

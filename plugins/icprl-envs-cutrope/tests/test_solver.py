@@ -71,3 +71,16 @@ def test_train_levels_are_remade_as_shipped_on_other_seeds_than_the_test_levels(
     assert build_tasks.TRAIN_SEED != build_tasks.SEED
     with pytest.raises(RuntimeError, match="family 1: 0 train levels in 0 candidates"):
         build_tasks.train_levels(shipped.levels, per_family=1, max_candidates=0)
+
+
+def test_a_validation_set_keeps_the_last_train_levels_of_each_family_and_their_solutions():
+    shipped = read_task_set()
+    held = build_tasks.validation_set(shipped, last=2)
+    assert held.levels == shipped.levels
+    assert [level.id for level in held.train_levels] == [
+        f"train{f}-{n:02d}" for f in build_tasks.FAMILIES for n in (build_tasks.TRAIN_PER_FAMILY - 1,
+                                                                     build_tasks.TRAIN_PER_FAMILY)]
+    kept = {s.level_id for s in held.solutions}
+    assert {level.id for level in held.levels + held.train_levels} == kept
+    with pytest.raises(ValueError, match="at least 1 level per family"):
+        build_tasks.validation_set(shipped, last=0)

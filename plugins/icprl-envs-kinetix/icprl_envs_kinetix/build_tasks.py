@@ -357,6 +357,22 @@ def with_train(data: dict, cache: Path | None = None, log: Callable[[str], None]
     return _task_file(tasks, {**PER_TEMPLATE, "train": per_template}, max_tries)
 
 
+def validation_set(data: dict, last: int, last_of: dict[str, int] | None = None) -> dict:
+    """The task file with only the last `last` train tasks of each template (`last_of` names other counts) as its
+    train split: of a larger generated split, tasks that a model trained on the shipped split, its first ones, never
+    saw."""
+    counts = {name: (last_of or {}).get(name, last) for name in TEMPLATES}
+    unknown = sorted(set(last_of or {}) - set(TEMPLATES))
+    if unknown or min(counts.values()) < 1:
+        raise ValueError(f"--validation: {'unknown template ' + unknown[0] if unknown else 'at least 1 task each'}")
+    train: dict[str, list[str]] = {}
+    for task in data["tasks"]:
+        if task["split"] == "train":
+            train.setdefault(task["template"], []).append(task["task_id"])
+    kept = {task_id for name, ids in train.items() for task_id in ids[-counts[name]:]}
+    return {**data, "tasks": [t for t in data["tasks"] if t["split"] != "train" or t["task_id"] in kept]}
+
+
 def template_tasks(name: str, split: str, tried: dict[str, dict | None], cache: Path | None,
                    log: Callable[[str], None], count: int | None = None, max_tries: int = MAX_TRIES) -> list[dict]:
     """The split's tasks of one template: the first `count` (PER_TEMPLATE[split]) candidates kept, drawn from seeds
@@ -417,8 +433,21 @@ def main() -> None:
                         help="with --train-only: train tasks per template (a larger count only adds tasks)")
     parser.add_argument("--max-tries", type=int, default=MAX_TRIES,
                         help=f"with --train-only: candidates drawn per template (at most {SEEDS_PER_SPLIT})")
+    parser.add_argument("--validation", action="append", metavar="N|TEMPLATE=N",
+                        help="write to --out the --from file with only its last N train tasks per template "
+                             "(TEMPLATE=N: another count for one template; repeatable)")
+    parser.add_argument("--from", dest="source", type=Path, help="with --validation: the task file to take them from")
     args = parser.parse_args()
-    if args.train_only:
+    if args.validation:
+        if args.source is None:
+            parser.error("--validation needs --from FILE")
+        counts = {name: count for name, _, count in (spec.rpartition("=") for spec in args.validation)}
+        try:
+            data = validation_set(read_json_file(args.source), int(counts.pop("", 0)),
+                                  {name: int(count) for name, count in counts.items()})
+        except ValueError as exc:  # a count that is no integer, an unknown template, a count below 1
+            parser.error(str(exc))
+    elif args.train_only:
         data = with_train(read_json_file(args.out), args.cache, per_template=args.train_per_template,
                           max_tries=args.max_tries)
     else:

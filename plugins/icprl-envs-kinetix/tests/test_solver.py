@@ -91,3 +91,18 @@ def test_train_only_refuses_more_tries_than_a_split_has_seeds():
 
     with pytest.raises(ValueError, match="at most 1000"):
         build_tasks.with_train(_shipped(), max_tries=1001, log=lambda line: None)
+
+
+def test_a_validation_set_keeps_the_test_tasks_and_the_last_train_tasks_of_each_template():
+    from icprl_envs_kinetix import build_tasks
+
+    data = _shipped()
+    held = build_tasks.validation_set(data, 2, {"thrust_hop": 1})
+    test = [t for t in data["tasks"] if t["split"] == "test"]
+    assert [t for t in held["tasks"] if t["split"] == "test"] == test
+    train = [t["task_id"] for t in held["tasks"] if t["split"] == "train"]
+    assert train == [t["task_id"] for name in build_tasks.TEMPLATES
+                     for t in [t for t in data["tasks"] if t["split"] == "train" and t["template"] == name]
+                     [-(1 if name == "thrust_hop" else 2):]]
+    with pytest.raises(ValueError, match="unknown template nosuch"):
+        build_tasks.validation_set(data, 2, {"nosuch": 1})
