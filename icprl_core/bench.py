@@ -121,10 +121,10 @@ def prepare_out(config: BenchConfig, out: Path, resume: bool,
             changed = sorted(k for k in config.identity() if saved.identity().get(k) != config.identity().get(k))
             raise BenchError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
         try:
-            saved_components = provenance.read(out)
+            changes = provenance.changes_since(out, components)
         except ValueError as exc:
             raise BenchError(f"{out / provenance.PROVENANCE}: unreadable ({one_line(exc)})") from None
-        if saved_components is not None and (changes := provenance.changes(saved_components, components)):
+        if changes:
             raise BenchError(f"--resume: {out} began with other components ({'; '.join(changes)}); its records "
                              "would come from two setups: run it again in another --out")
         try:
@@ -162,7 +162,7 @@ def run_bench(
     validate(config)
     jobs = plan_jobs(config)
     try:
-        components = provenance.provenance(config)
+        components = provenance.record(provenance.run_components(config))
     except (ValueError, FileNotFoundError) as exc:  # a fingerprint refused its options (a missing checkpoint, say)
         raise BenchError(one_line(exc)) from None
     done = prepare_out(config, out, resume, components)

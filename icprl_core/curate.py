@@ -22,8 +22,9 @@ then does. Why: kept, the first cut of a Cut the Rope level that needs two is a 
 label says nothing of the decision most test levels begin with. The keyframes are those of the action's own step.
 
 Dataset format `icprl-wm-v1` (a folder):
-- `manifest.json`: format and the configuration (envs, split, tasks, cap, seed, annotator, env options);
-  `--resume` refuses a different one.
+- `manifest.json`: format and the configuration (envs, split, tasks, cap, seed, annotator, env options), and
+  `provenance.json`, what the envs and the annotator were (`icprl_core/provenance.py`); `--resume` refuses a different
+  configuration or changed components.
 - `examples.jsonl`: one example per line, the tasks in the split's order whatever the workers: `id`, `env`,
   `task_id`, `action_text`, `label` (1 solved, 0 failed), `progress`, `events` (the simulator's sentences),
   `annotation` (the annotator's text), `observation_text`, `initial` and `annotated` (PNG paths of the decision
@@ -48,11 +49,13 @@ import numpy as np
 from PIL import Image
 from pydantic import BaseModel, Field
 
+from icprl_core import provenance
 from icprl_core.env import act, start
 from icprl_core.plugins import registry
 from icprl_core.protocols import EnumerableCodec
 from icprl_core.results import atomic_write
 from icprl_core.seeds import derive_seed
+from icprl_core.validation import one_line
 
 FORMAT = "icprl-wm-v1"
 MAX_FAILURE_TRIES = 200
@@ -307,9 +310,12 @@ def _task_ids(config: CurateConfig) -> list[tuple[str, str]]:
 
 
 def _open_dataset(config: CurateConfig, out: Path, resume: bool) -> None:
-    """Create `out`, or check on --resume that it holds a dataset of this very configuration."""
+    """Create `out`, or check on --resume that it holds a dataset of this very configuration and components
+    (provenance.py: each env's and the annotator's distribution, version and options with their defaults)."""
     manifest = out / "manifest.json"
     wanted = {"format": FORMAT, **config.model_dump()}
+    components = provenance.record([*(("environments", env, config.env_options.get(env, {})) for env in config.envs),
+                                    ("annotators", config.annotator, {})])
     if manifest.exists():
         if not resume:
             raise CurateError(f"{out} already holds a dataset: pass --resume to continue it, or another --out")
@@ -321,8 +327,16 @@ def _open_dataset(config: CurateConfig, out: Path, resume: bool) -> None:
         changed = sorted(k for k, v in config.model_dump().items() if saved.get(k) != v)
         if changed:
             raise CurateError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
+        try:
+            changes = provenance.changes_since(out, components)
+        except ValueError as exc:
+            raise CurateError(f"{out / provenance.PROVENANCE}: unreadable ({one_line(exc)})") from None
+        if changes:
+            raise CurateError(f"--resume: {out} began with other components ({'; '.join(changes)}); its examples "
+                              "would come from two setups: curate it again into another --out")
         return
     out.mkdir(parents=True, exist_ok=True)
+    provenance.write(out, components)
     atomic_write(manifest, json.dumps(wanted, indent=2) + "\n")
 
 

@@ -1,11 +1,12 @@
-"""What a run's components were when it began, so that `--resume` never mixes the records of two setups.
+"""What a run's or a curation's components were when it began, so that `--resume` never mixes two setups' output.
 
 A run's config names its components and the options it was given; the same names can mean other things later: a
 plugin upgraded, an option's default changed, a checkpoint retrained under the same name. `provenance.json` records,
-for each env, the policy, the world model and a named scoring strategy: the distribution and version that
-registered it, its options with the factory's defaults filled in, and, where the plugin registered a `fingerprint`
-(`register(name, factory, fingerprint=f)`, `f(**options) -> str`), what those options resolve to (the torch plugin:
-a digest of the checkpoint's weights, configs and routes). A run continued with anything of it changed is refused in one line naming it.
+for each env, the policy, the world model and a named scoring strategy of a run (each env and the annotator of a
+curation): the distribution and version that registered it, its options with the factory's defaults filled in, and,
+where the plugin registered a `fingerprint` (`register(name, factory, fingerprint=f)`, `f(**options) -> str`), what
+those options resolve to (the torch plugin: a digest of the checkpoint's weights, configs and routes). A run or a
+curation continued with anything of it changed is refused in one line naming it.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from icprl_core.validation import untrusted_json
 PROVENANCE = "provenance.json"
 
 
-def components(config: Any) -> list[tuple[str, str, dict[str, Any]]]:
+def run_components(config: Any) -> list[tuple[str, str, dict[str, Any]]]:
     """(kind, name, options given) of every component a run of `config` (a BenchConfig) builds."""
     agent = config.agent
     parts = [("environments", env, config.env_options.get(env, {})) for env in config.envs]
@@ -56,10 +57,10 @@ def defaults(factory: Any) -> dict[str, Any]:
             if p.default is not inspect.Parameter.empty and p.kind is not inspect.Parameter.VAR_KEYWORD}
 
 
-def provenance(config: Any) -> dict[str, dict[str, Any]]:
-    """`{"<kind>:<name>": entry}` for every component of a run of `config`."""
+def record(parts: list[tuple[str, str, dict[str, Any]]]) -> dict[str, dict[str, Any]]:
+    """`{"<kind>:<name>": entry}` for each (kind, name, options given) of `parts`."""
     reg = registry()
-    return {f"{kind}:{name}": describe(reg.get(kind, name), options) for kind, name, options in components(config)}
+    return {f"{kind}:{name}": describe(reg.get(kind, name), options) for kind, name, options in parts}
 
 
 def write(out: Path, record: dict[str, dict[str, Any]]) -> None:
@@ -75,6 +76,13 @@ def read(out: Path) -> dict[str, dict[str, Any]] | None:
     if not isinstance(record, dict) or not all(isinstance(v, dict) for v in record.values()):
         raise ValueError(f"{path}: not a record of components")
     return record
+
+
+def changes_since(out: Path, now: dict[str, dict[str, Any]]) -> list[str]:
+    """What differs between the components `out` recorded and `now` ([] where it recorded none: a folder begun before
+    they were recorded). ValueError if its record is unreadable."""
+    saved = read(out)
+    return [] if saved is None else changes(saved, now)
 
 
 def changes(saved: dict[str, dict[str, Any]], now: dict[str, dict[str, Any]]) -> list[str]:

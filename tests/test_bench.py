@@ -4,13 +4,12 @@ import json
 import re
 import os
 import pathlib
-import shutil
 import signal
 import subprocess
 import time
 
 import pytest
-from venvs import PLUGINS, PluginVenv
+from venvs import PluginVenv
 
 
 def episodes(out):
@@ -175,9 +174,7 @@ def test_existing_folder_needs_resume_and_resume_needs_the_same_config(plugin_ve
 
 def test_resume_refuses_a_run_whose_plugin_changed_under_the_same_names(fresh_venv: PluginVenv, tmp_path):
     """The same command after an upgrade that changed a default: the run's records would mix two envs."""
-    plugin = tmp_path / "icprl-testenv"
-    shutil.copytree(PLUGINS / "icprl-testenv", plugin)
-    fresh_venv.pip("install", str(plugin))
+    plugin = fresh_venv.install_copy("icprl-testenv", tmp_path / "icprl-testenv")
     out = tmp_path / "run"
     args = ["bench", "--env", "toss", "--tasks", "2", "--out", str(out)]
     fresh_venv.icprl(*args, check=True)
@@ -191,11 +188,7 @@ def test_resume_refuses_a_run_whose_plugin_changed_under_the_same_names(fresh_ve
     assert torn.returncode != 0 and torn.stderr.strip().startswith(f"Error: {out / 'provenance.json'}: unreadable (")
     assert len(torn.stderr.strip().splitlines()) == 1
     (out / "provenance.json").write_text(recorded)
-    project = plugin / "pyproject.toml"
-    project.write_text(project.read_text().replace('version = "0.3.0"', 'version = "0.4.0"'))
-    source = plugin / "icprl_testenv" / "env.py"
-    source.write_text(source.read_text().replace('tasks: int = 12', 'tasks: int = 14'))
-    fresh_venv.pip("install", str(plugin))
+    fresh_venv.upgrade_testenv(plugin)
     changed = fresh_venv.icprl(*args, "--resume")
     assert changed.returncode != 0 and "Traceback" not in changed.stderr
     assert changed.stderr.strip().splitlines() == [

@@ -76,6 +76,22 @@ def test_curate_on_two_workers_gives_the_same_examples_and_resume_checks_the_con
     assert not (tmp_path / "x").exists()  # nothing written for a run that cannot start
 
 
+def test_resume_refuses_a_dataset_whose_env_changed_under_the_same_name(fresh_venv, tmp_path):
+    plugin = fresh_venv.install_copy("icprl-testenv", tmp_path / "icprl-testenv")
+    out = tmp_path / "data"
+    args = ["curate", "--env", "toss", "--split", "all", "--cap", "1", "--out", str(out)]
+    fresh_venv.icprl(*args, check=True)
+    components = json.loads((out / "provenance.json").read_text())
+    assert sorted(components) == ["annotators:template", "environments:toss"]
+    fresh_venv.icprl(*args, "--resume", check=True)
+    fresh_venv.upgrade_testenv(plugin)
+    changed = fresh_venv.icprl(*args, "--resume")
+    assert changed.returncode != 0 and changed.stderr.strip().splitlines() == [
+        f"Error: --resume: {out} began with other components (environment toss: icprl-testenv 0.3.0 -> icprl-testenv "
+        "0.4.0; environment toss: tasks 12 -> 14); its examples would come from two setups: curate it again into "
+        "another --out"]
+
+
 @pytest.mark.parametrize("env", each_env())
 def test_curate_runs_on_every_env_train_split(env, tmp_path):
     out = tmp_path / "data"

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -40,6 +41,20 @@ class PluginVenv:
 
     def install(self, name: str) -> None:
         self.pip("install", str(PLUGINS / name))
+
+    def install_copy(self, name: str, where: Path) -> Path:
+        """Install a copy of a test plugin from `where`, so that a test can change and reinstall it."""
+        shutil.copytree(PLUGINS / name, where)
+        self.pip("install", str(where))
+        return where
+
+    def upgrade_testenv(self, copy: Path) -> None:
+        """Reinstall a copy of icprl-testenv as version 0.4.0, whose toss env defaults to 14 tasks (0.3.0: 12)."""
+        project = copy / "pyproject.toml"
+        project.write_text(project.read_text().replace('version = "0.3.0"', 'version = "0.4.0"'))
+        source = copy / "icprl_testenv" / "env.py"
+        source.write_text(source.read_text().replace("tasks: int = 12", "tasks: int = 14"))
+        self.pip("install", str(copy))
 
     def uninstall(self, distribution: str) -> None:
         self.pip("uninstall", distribution)
