@@ -120,13 +120,8 @@ def prepare_out(config: BenchConfig, out: Path, resume: bool,
         if saved.identity() != config.identity():
             changed = sorted(k for k in config.identity() if saved.identity().get(k) != config.identity().get(k))
             raise BenchError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
-        try:
-            changes = provenance.changes_since(out, components)
-        except ValueError as exc:
-            raise BenchError(f"{out / provenance.PROVENANCE}: unreadable ({one_line(exc)})") from None
-        if changes:
-            raise BenchError(f"--resume: {out} began with other components ({'; '.join(changes)}); its records "
-                             "would come from two setups: run it again in another --out")
+        if why := provenance.refusal(out, components, "records", "run it again in another --out"):
+            raise BenchError(why)
         try:
             return results.load()
         except ValueError as exc:  # CorruptResults: its line names the file and the line

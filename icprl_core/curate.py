@@ -55,7 +55,6 @@ from icprl_core.plugins import registry
 from icprl_core.protocols import EnumerableCodec
 from icprl_core.results import atomic_write
 from icprl_core.seeds import derive_seed
-from icprl_core.validation import one_line
 
 FORMAT = "icprl-wm-v1"
 MAX_FAILURE_TRIES = 200
@@ -327,13 +326,8 @@ def _open_dataset(config: CurateConfig, out: Path, resume: bool) -> None:
         changed = sorted(k for k, v in config.model_dump().items() if saved.get(k) != v)
         if changed:
             raise CurateError(f"--resume with a different configuration ({', '.join(changed)} changed) than {out}")
-        try:
-            changes = provenance.changes_since(out, components)
-        except ValueError as exc:
-            raise CurateError(f"{out / provenance.PROVENANCE}: unreadable ({one_line(exc)})") from None
-        if changes:
-            raise CurateError(f"--resume: {out} began with other components ({'; '.join(changes)}); its examples "
-                              "would come from two setups: curate it again into another --out")
+        if why := provenance.refusal(out, components, "examples", "curate it again into another --out"):
+            raise CurateError(why)
         return
     out.mkdir(parents=True, exist_ok=True)
     provenance.write(out, components)

@@ -19,7 +19,7 @@ from typing import Any
 
 from icprl_core.plugins import SINGULAR, Component, lazy, registry
 from icprl_core.results import atomic_write
-from icprl_core.validation import untrusted_json
+from icprl_core.validation import one_line, untrusted_json
 
 PROVENANCE = "provenance.json"
 
@@ -78,11 +78,19 @@ def read(out: Path) -> dict[str, dict[str, Any]] | None:
     return record
 
 
-def changes_since(out: Path, now: dict[str, dict[str, Any]]) -> list[str]:
-    """What differs between the components `out` recorded and `now` ([] where it recorded none: a folder begun before
-    they were recorded). ValueError if its record is unreadable."""
-    saved = read(out)
-    return [] if saved is None else changes(saved, now)
+def refusal(out: Path, now: dict[str, dict[str, Any]], holds: str, instead: str) -> str | None:
+    """The one line that refuses to continue `out` with components other than those it recorded, or None (also where
+    it recorded none: a folder begun before they were recorded). `holds` names its output ("records"), `instead` what
+    to do."""
+    try:
+        saved = read(out)
+    except ValueError as exc:
+        return f"{Path(out) / PROVENANCE}: unreadable ({one_line(exc)})"
+    found = [] if saved is None else changes(saved, now)
+    if not found:
+        return None
+    return (f"--resume: {out} began with other components ({'; '.join(found)}); its {holds} would come from two "
+            f"setups: {instead}")
 
 
 def changes(saved: dict[str, dict[str, Any]], now: dict[str, dict[str, Any]]) -> list[str]:
