@@ -397,18 +397,19 @@ def main() -> None:
     if args.validation is not None:
         if args.source is None:
             parser.error("--validation needs --from FILE")
-        task_set = validation_set(read_task_set(args.source), args.validation)
-        args.out.write_bytes(gzip.compress(task_set.model_dump_json().encode(), mtime=0))
-        print(f"wrote {args.out}: {len(task_set.levels)} test and {len(task_set.train_levels)} train levels")
-        return
-    if args.train_only:
-        task_set = read_task_set(args.out)
+        try:
+            task_set = validation_set(read_task_set(args.source), args.validation)
+        except ValueError as exc:
+            parser.error(str(exc))
     else:
-        seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None
-        task_set = build(args.cache, seeds, args.max_candidates)
-        if task_set is None:
-            return
-    task_set = with_train(task_set, args.train_per_family, args.max_candidates)
+        if args.train_only:
+            task_set = read_task_set(args.out)
+        else:
+            seeds = range(*map(int, args.seeds.split(":"))) if args.seeds else None
+            task_set = build(args.cache, seeds, args.max_candidates)
+            if task_set is None:
+                return
+        task_set = with_train(task_set, args.train_per_family, args.max_candidates)
     args.out.write_bytes(gzip.compress(task_set.model_dump_json().encode(), mtime=0))
     print(f"wrote {args.out}: {len(task_set.levels)} test and {len(task_set.train_levels)} train levels")
 
